@@ -13,6 +13,12 @@ Presets (``preset(name)``):
   which keeps one RoboDesk step within 3 s (VLM latency not included).
 - ``"vp2"``: the VP² MPPI baseline (REFERENCE.md §1): N = 200, T = 10, γ = 0.05,
   σ = [0.5, 0.5, 0.5, 0.1, 0.1] (RoboDesk's five axes), AR(1) β = 0.5.
+- ``"board"``: the block board (`vlmpc.envs.board`), whose actions are Δ(x, y) in metres within
+  ±0.1: w_m = 0.02 m, σ = 0.01 m, AR(1) β = 0.5, N = 24, T = 3. The oracle driving the board by
+  its signs alone succeeded 3/3 per task kind at 0.02 m sign steps and 0/3 on three kinds at
+  ±0.1 m (the pusher itself pushes 2.5 cm a step), so μ_VLM must be a 2 cm step; σ = w_m / 2
+  keeps most samples moving the way the signs say. N·T = 72 board steps of ≈ 10 ms for the
+  simulator predictor keep a planning step under a second on a 2-core CPU.
 """
 
 from __future__ import annotations
@@ -23,6 +29,7 @@ from typing import Literal
 
 __all__ = [
     "METHODS",
+    "PRESETS",
     "CostConfig",
     "PlannerConfig",
     "SamplingConfig",
@@ -32,6 +39,7 @@ __all__ = [
 
 Method = Literal["vlmpc", "vlmpc-rs", "vlmpc-pd", "vlmpc-vs", "vp2-mppi"]
 METHODS: tuple[str, ...] = ("vlmpc", "vlmpc-rs", "vlmpc-pd", "vlmpc-vs", "vp2-mppi")
+PRESETS: tuple[str, ...] = ("paper", "cpu", "vp2", "board")
 
 
 def _check(ok: bool, name: str, accepted: str, value: object) -> None:
@@ -239,7 +247,7 @@ class PlannerConfig:
 
 
 def preset(name: str) -> PlannerConfig:
-    """A named planner config: "paper", "cpu" or "vp2" (see the module docstring)."""
+    """A named planner config: "paper", "cpu", "vp2" or "board" (see the module docstring)."""
     if name == "paper":
         return PlannerConfig(sampling=SamplingConfig(num_samples=200, horizon=10, sigma=(1.0,)))
     if name == "cpu":
@@ -259,4 +267,10 @@ def preset(name: str) -> PlannerConfig:
             ),
             mppi_gamma=0.05,
         )
-    raise ValueError(f"preset name must be one of 'paper', 'cpu', 'vp2', got {name!r}")
+    if name == "board":
+        return PlannerConfig(
+            sampling=SamplingConfig(
+                num_samples=24, horizon=3, sigma=(0.01,), w_move=0.02, ar_beta=0.5
+            )
+        )
+    raise ValueError(f"preset name must be one of {PRESETS}, got {name!r}")

@@ -11,6 +11,10 @@ Examples::
     vlmpc eval --predictor simulator --vlm openai:gpt-4o --vlm-concurrency 2 --out runs/gpt4o
     vlmpc eval --ray-address auto --out /shared/runs/big       # needs: pip install 'vlmpc[ray]'
     vlmpc eval --suite toy --tasks all --instances 3 --samples 8 --horizon 3 --out runs/toy
+    vlmpc eval --suite board --tasks all --instances 50 --predictor simulator --out runs/board
+
+Suite "board" (the block board, language instructions only) takes preset "board", goal language
+and 200 env steps unless told otherwise; vp2-mppi and vlmpc-pd need a goal image and are refused.
 """
 
 from __future__ import annotations
@@ -18,11 +22,11 @@ from __future__ import annotations
 import argparse
 from typing import Any
 
-from vlmpc.commands.run import METHODS
+from vlmpc.commands.run import METHODS, PRESETS, WORLDS
 
 
 def add_arguments(p: argparse.ArgumentParser) -> None:
-    p.add_argument("--suite", default="robodesk", choices=("robodesk", "toy"))
+    p.add_argument("--suite", default="robodesk", choices=WORLDS)
     p.add_argument("--tasks", default="all", help="'all' or comma-separated task names")
     p.add_argument("--instances", type=int, default=30, help="instances per task (VP²: 30)")
     p.add_argument(
@@ -31,18 +35,28 @@ def add_arguments(p: argparse.ArgumentParser) -> None:
     p.add_argument(
         "--method", default="vlmpc", help=f"comma-separated, or 'all': {', '.join(METHODS)}"
     )
-    p.add_argument("--goal", default="image", choices=("image", "language"))
+    p.add_argument(
+        "--goal", default=None, choices=("image", "language"), help="default image; board: language"
+    )
     p.add_argument("--vlm", default="oracle", help="VLM spec: oracle | openai:MODEL | replay:DIR")
     p.add_argument("--predictor", default="dmvfn", choices=("dmvfn", "simulator"))
     p.add_argument(
         "--checkpoint", default=None, help="DMVFN-Act checkpoint dir (default: packaged)"
     )
-    p.add_argument("--preset", default="cpu", choices=("cpu", "paper"))
+    p.add_argument("--preset", default=None, choices=PRESETS, help="default cpu; board: board")
     p.add_argument("--samples", type=int, default=None, help="override the preset's N")
     p.add_argument("--horizon", type=int, default=None, help="override the preset's T")
     p.add_argument("--quality", default="fast", help="RoboDesk render quality (default fast)")
     p.add_argument("--goals", default="goals/robodesk", help="goal instances dir")
-    p.add_argument("--max-steps", type=int, default=15, help="env steps incl. the zero step (15)")
+    p.add_argument(
+        "--max-steps",
+        type=int,
+        default=None,
+        help="env steps incl. the zero step (default 15; board: 200)",
+    )
+    p.add_argument(
+        "--image-size", type=int, default=None, help="board: observation side (default 96)"
+    )
     p.add_argument("--workers", type=int, default=1, help="local worker processes (default 1)")
     p.add_argument("--threads", type=int, default=1, help="torch threads per worker (default 1)")
     p.add_argument("--ray-address", default=None, help="Ray cluster address, or 'local'")
@@ -64,16 +78,10 @@ def _seeds(text: str) -> tuple[int, ...]:
 
 def eval_config(args: argparse.Namespace) -> Any:
     """The `EvalConfig` the parsed options describe."""
-    from vlmpc.evaluation.compose import TOY_TASKS
-    from vlmpc.evaluation.runner import EvalConfig
+    from vlmpc.evaluation.runner import EvalConfig, suite_tasks
 
     if args.tasks == "all":
-        if args.suite == "toy":
-            tasks = TOY_TASKS
-        else:
-            from vlmpc.envs.robodesk import TASKS
-
-            tasks = TASKS
+        tasks = suite_tasks(args.suite)
     else:
         tasks = tuple(t.strip() for t in args.tasks.split(",") if t.strip())
     methods = (
@@ -101,6 +109,7 @@ def eval_config(args: argparse.Namespace) -> Any:
         ray_address=args.ray_address,
         vlm_concurrency=args.vlm_concurrency,
         threads=args.threads,
+        image_size=args.image_size,
     )
 
 

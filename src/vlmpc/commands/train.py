@@ -10,6 +10,15 @@ Examples::
     # stage 2 of the paper: adapt on 20 episodes of the target world
     vlmpc train --data data/target --init checkpoints/robodesk --max-episodes 20 --steps 500 \\
         --lr 1e-4 --out checkpoints/target
+    # ... also across action spaces: the board's (dx, dy) from RoboDesk's 5 axes ("default" is
+    # the shipped RoboDesk checkpoint)
+    vlmpc train --data data/board --init default --max-episodes 20 --minutes 15 \\
+        --out checkpoints/board-adapt
+
+With ``--init`` from a checkpoint whose action axes differ from the data's, the action inputs are
+re-mapped by axis name (`vlmpc.prediction.transfer`: namesakes keep their weights, others start at
+zero) and the normalisation comes from the data; a different frame size is taken as it is (the
+network is convolutional). The mapping is recorded in the checkpoint's meta ("action_mapping").
 
 Rerunning a command whose --out already holds a run resumes it (model, optimizer, RNGs, schedule).
 Ctrl-C or SIGTERM saves a checkpoint first. The run directory is a checkpoint usable by
@@ -45,7 +54,10 @@ def add_arguments(p: argparse.ArgumentParser) -> None:
     model.add_argument("--no-film", action="store_true", help="no FiLM action conditioning")
     model.add_argument("--no-rgb-head", action="store_true", help="no RGB synthesis head")
     model.add_argument(
-        "--init", type=Path, default=None, help="start from this checkpoint's weights"
+        "--init",
+        type=Path,
+        default=None,
+        help="start from this checkpoint's weights ('default': the shipped RoboDesk one)",
     )
     opt = p.add_argument_group("optimisation")
     budget = opt.add_mutually_exclusive_group(required=True)
@@ -130,14 +142,35 @@ def run(args: argparse.Namespace) -> int:
 
     resuming = (args.out / STATE_FILE).is_file()
     norm: ActionNorm | None = None
+    init_mapping: dict[str, str | None] | None = None
     if resuming:
         ckpt = load_checkpoint(args.out, device=args.device)
         model, norm = ckpt.model, ckpt.action_norm
         print(f"resuming {args.out} from step {ckpt.step}")
     elif args.init is not None:
-        ckpt = load_checkpoint(args.init, device=args.device)
+        init_dir = args.init
+        if str(args.init) == "default":
+            from vlmpc.prediction.rollout import DEFAULT_CHECKPOINT
+
+            init_dir = DEFAULT_CHECKPOINT
+        ckpt = load_checkpoint(init_dir, device=args.device)
         model, norm = ckpt.model, ckpt.action_norm
-        print(f"initialised from {args.init} (step {ckpt.step})")
+        source_names = norm.names or tuple(ckpt.meta.get("action_names", ()))
+        if tuple(source_names) != names or norm.dim != dim or ckpt.config.image_size != size:
+            from vlmpc.prediction.transfer import remap_actions
+
+            if not names:
+                raise ValueError(f"{args.data}/meta.json names no action axes to map --init onto")
+            model, mapping = remap_actions(ckpt.model, source_names, names, image_size=size)
+            model.to(args.device)
+            norm = None  # the data's own normalisation, below
+            init_mapping = mapping
+            print(
+                f"initialised from {args.init} (step {ckpt.step}), action inputs re-mapped by "
+                f"name {mapping}, frames {ckpt.config.image_size} -> {size} px"
+            )
+        else:
+            print(f"initialised from {args.init} (step {ckpt.step})")
     else:
         model = DMVFNAct(
             DMVFNActConfig(
@@ -168,6 +201,8 @@ def run(args: argparse.Namespace) -> int:
         "val_episodes": len(val_eps),
         "init": None if args.init is None else str(args.init),
     }
+    if init_mapping is not None:
+        meta["action_mapping"] = dict(init_mapping)
     print(
         f"{len(episodes)} training episodes ({len(train_set)} windows), {len(val_eps)} held out; "
         f"model {model.num_parameters() / 1e6:.2f} M parameters"

@@ -1,14 +1,21 @@
-"""Training-data collection on RoboDesk with a mix of policies.
+"""Training-data collection on RoboDesk or the block board with a mix of policies.
 
 Episode ``i`` of a collection is fully determined by ``(seed, i)``: its task, policy, start state
 and noise. Collection is resumable: finished episodes are files (written atomically), and a rerun
 skips every index whose file exists. Workers take the indices ``i ≡ w (mod workers)``.
 
-Policies:
+Policies (RoboDesk, ``world="robodesk"``):
     scripted_noisy: the task's scripted solver with Gaussian action noise (std 0.1–0.4); it
         reaches and manipulates objects, and keeps moving after success.
     random_ar1: time-correlated random exploration a_t = β·a_{t-1} + sqrt(1-β²)·ε, ε ~ N(0, σ²),
         with a pull back toward the reachable workspace so the arm stays over the desk.
+
+Policies (the block board, ``world="board"``; a task kind of `vlmpc.envs.board_tasks` per
+episode, actions Δ(x, y) in metres within ±0.1):
+    scripted_noisy: `vlmpc.envs.board_solvers.PushSolver` with Gaussian action noise of std
+        0.1–0.4 × 0.1 m; it walks to a block and pushes it toward its sub-goal.
+    random_ar1: the same AR(1) exploration with σ ∈ [0.03, 0.08] m, pulled back toward the board
+        when the effector comes within 5 cm of its edge (the env clips it to the board).
 """
 
 from __future__ import annotations
@@ -18,6 +25,7 @@ import os
 import signal
 from collections.abc import Callable
 from dataclasses import dataclass
+from typing import Any
 
 import numpy as np
 
@@ -26,6 +34,8 @@ from vlmpc.types import Observation
 
 WORKSPACE_LOW = np.array([-0.55, 0.35, 0.70])
 WORKSPACE_HIGH = np.array([0.55, 0.95, 1.20])
+WORLDS = ("robodesk", "board")
+BOARD_EDGE_MARGIN = 0.05  # metres: the board's random walker turns back this far from the rim
 
 
 @dataclass(frozen=True)
@@ -34,11 +44,12 @@ class CollectConfig:
 
     Attributes:
         episodes: total number of episodes (indices 0..episodes-1).
+        world: "robodesk" or "board".
         length: actions per episode (frames = length + 1).
         scripted_fraction: share of episodes driven by the noisy scripted solver.
         seed: base seed; episode i uses seed (seed, i).
         image_size: observation side in pixels.
-        quality: render quality preset of the env.
+        quality: render quality preset of the env (RoboDesk only).
     """
 
     episodes: int = 400
@@ -47,8 +58,13 @@ class CollectConfig:
     seed: int = 0
     image_size: int = 64
     quality: str = "fast"
+    world: str = "robodesk"
 
     def __post_init__(self) -> None:
+        if self.world not in WORLDS:
+            raise ValueError(f"world must be one of {WORLDS}, got {self.world!r}")
+        if not 32 <= self.image_size <= 512:
+            raise ValueError(f"image_size must be in [32, 512], got {self.image_size}")
         if self.episodes < 1:
             raise ValueError(f"episodes must be >= 1, got {self.episodes}")
         if not 2 <= self.length <= 500:
@@ -80,8 +96,31 @@ class RandomAR1Policy:
         return a
 
 
+class BoardRandomPolicy:
+    """Time-correlated random Δ(x, y) in metres that turns back before the board's rim."""
+
+    def __init__(self, rng: np.random.Generator, beta: float = 0.7, sigma: float = 0.05) -> None:
+        from vlmpc.envs.board_scene import BOARD_X, BOARD_Y
+
+        self.rng, self.beta, self.sigma = rng, beta, sigma
+        self.prev = np.zeros(2)
+        self.low = np.array([BOARD_X[0], BOARD_Y[0]]) + BOARD_EDGE_MARGIN
+        self.high = np.array([BOARD_X[1], BOARD_Y[1]]) - BOARD_EDGE_MARGIN
+
+    def act(self, positions: dict[str, np.ndarray]) -> np.ndarray:
+        eps = self.rng.normal(0.0, self.sigma, 2)
+        a = self.beta * self.prev + np.sqrt(1 - self.beta**2) * eps
+        ee = np.asarray(positions["end_effector"], dtype=np.float64)[:2]
+        a += np.clip(ee, self.low, self.high) - ee  # back toward the board's inside
+        a = np.clip(a, -0.1, 0.1)
+        self.prev = a
+        return a
+
+
 def collect_episode(env_for: Callable[[str], object], cfg: CollectConfig, index: int) -> Episode:
     """Records episode ``index`` (deterministic in (cfg.seed, index))."""
+    if cfg.world == "board":
+        return _collect_board_episode(env_for, cfg, index)
     from vlmpc.envs.robodesk import TASKS
     from vlmpc.envs.robodesk_solvers import ScriptedSolver
 
@@ -117,7 +156,55 @@ def collect_episode(env_for: Callable[[str], object], cfg: CollectConfig, index:
     )
 
 
+def _collect_board_episode(
+    env_for: Callable[[str], object], cfg: CollectConfig, index: int
+) -> Episode:
+    from vlmpc.envs.board import ACTION_SPACE
+    from vlmpc.envs.board_solvers import PushSolver, PushSolverConfig
+    from vlmpc.envs.board_tasks import TASK_KINDS
+
+    rng = np.random.default_rng([cfg.seed, index])
+    task = TASK_KINDS[int(rng.integers(len(TASK_KINDS)))]
+    scripted = rng.random() < cfg.scripted_fraction
+    env = env_for(task)
+    obs = env.reset(seed=int(rng.integers(2**31)))  # type: ignore[attr-defined]
+    if scripted:
+        policy_name = "scripted_noisy"
+        solver = PushSolver(PushSolverConfig(noise=float(rng.uniform(0.1, 0.4))), rng=rng)
+        act: Callable[[Observation], np.ndarray] = solver.act
+    else:
+        policy_name = "random_ar1"
+        walker = BoardRandomPolicy(rng, sigma=float(rng.uniform(0.03, 0.08)))
+        act = lambda o: walker.act(o.privileged["positions"])  # noqa: E731
+    frames, actions, states = [obs.image], [], [obs.state]
+    for _ in range(cfg.length):
+        out = env.step(act(obs))  # type: ignore[attr-defined]
+        obs = out.observation
+        actions.append(out.info["action"])
+        frames.append(obs.image)
+        states.append(obs.state)
+    return Episode(
+        frames=np.stack(frames),
+        actions=np.stack(actions).astype(np.float32),
+        states=np.stack(states),
+        task=task,
+        seed=index,
+        policy=policy_name,
+        action_names=ACTION_SPACE.names,
+    )
+
+
 def store_meta(cfg: CollectConfig) -> dict[str, object]:
+    if cfg.world == "board":
+        from vlmpc.envs.board import ACTION_SPACE
+
+        return {
+            "world": "board",
+            "image_size": cfg.image_size,
+            "action_names": list(ACTION_SPACE.names),
+            "action_low": list(ACTION_SPACE.low),
+            "action_high": list(ACTION_SPACE.high),
+        }
     return {
         "world": "robodesk",
         "image_size": cfg.image_size,
@@ -131,14 +218,19 @@ def store_meta(cfg: CollectConfig) -> dict[str, object]:
 def _worker(
     root: str, cfg: CollectConfig, worker: int, workers: int, queue: object, parent: int
 ) -> None:
-    from vlmpc.envs.robodesk import RoboDeskEnv
-
     store = EpisodeStore(root)
-    envs: dict[str, RoboDeskEnv] = {}
+    envs: dict[str, Any] = {}
 
-    def env_for(task: str) -> RoboDeskEnv:
+    def env_for(task: str) -> Any:
         if task not in envs:
-            envs[task] = RoboDeskEnv(task, image_size=cfg.image_size, quality=cfg.quality)
+            if cfg.world == "board":
+                from vlmpc.envs.board import BoardEnv
+
+                envs[task] = BoardEnv(task, image_size=cfg.image_size, boxes=False)
+            else:
+                from vlmpc.envs.robodesk import RoboDeskEnv
+
+                envs[task] = RoboDeskEnv(task, image_size=cfg.image_size, quality=cfg.quality)
         return envs[task]
 
     for index in range(worker, cfg.episodes, workers):

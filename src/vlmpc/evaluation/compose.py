@@ -12,8 +12,14 @@ Two small decorators make an episode observable without touching the planner:
   localisation (boxes drawn on the episode video) and, optionally, holds a slot of a
   cross-process limiter around each call (the cap on concurrent VLM calls of `vlmpc eval`).
 
-Worlds: "robodesk" (the VP² tasks, goal instances from ``goals_dir``) and "toy" (the 2-D point
-world of `vlmpc.envs.toy`, exact predictor and privileged VLM, for tests and smoke runs).
+Worlds: "robodesk" (the VP² tasks, goal instances from ``goals_dir``), "board" (the
+language-instructed block board of `vlmpc.envs.board`: instance j is the start of
+``BoardEnv.reset(seed=j)`` with its sampled instruction, or a fixed ``instruction``; no goal image,
+so w_D = 0 and only the knowledge cost scores; planner preset "board", 200 env steps as Language
+Table's evaluation) and "toy" (the 2-D point world of `vlmpc.envs.toy`, exact predictor and
+privileged VLM, for tests and smoke runs).
+
+Fields left None take the world's defaults (`WORLD_DEFAULTS`): task, goal, preset, max_steps.
 """
 
 from __future__ import annotations
@@ -35,8 +41,11 @@ from vlmpc.types import ActionSpace, Observation, Task
 from vlmpc.vlm.base import VLM, CostWeight, DirectionProposal, Localization
 
 __all__ = [
+    "BOARD_PRESETS",
     "INSTRUCTIONS",
     "TOY_TASKS",
+    "WORLDS",
+    "WORLD_DEFAULTS",
     "Episode",
     "EpisodeConfig",
     "MeteredVLM",
@@ -47,6 +56,17 @@ __all__ = [
 ]
 
 TOY_TASKS: tuple[str, ...] = ("reach", "avoid")
+WORLDS: tuple[str, ...] = ("robodesk", "board", "toy")
+# world -> (task, goal, preset, max_steps) used for fields left None
+WORLD_DEFAULTS: dict[str, tuple[str, str, str, int]] = {
+    "robodesk": ("open_drawer", "image", "cpu", 15),
+    "board": ("block_to_area", "language", "board", 200),
+    "toy": ("reach", "image", "cpu", 15),
+}
+# The board's actions are metres within ±0.1: RoboDesk's presets (normalised units) saturate.
+BOARD_PRESETS: tuple[str, ...] = ("board",)
+DESK_PRESETS: tuple[str, ...] = ("cpu", "paper")
+PIXEL_METHODS: tuple[str, ...] = ("vlmpc-pd", "vp2-mppi")
 
 # One language instruction L per task (--goal language).
 INSTRUCTIONS: dict[str, str] = {
@@ -67,50 +87,66 @@ class EpisodeConfig:
     """Everything that defines one episode.
 
     Attributes:
-        env: "robodesk" or "toy".
-        task: a RoboDesk task (`vlmpc.envs.robodesk.TASKS`) or a toy task (`TOY_TASKS`).
-        goal: "image" (the instance's goal image G) or "language" (the instruction L).
+        env: "robodesk", "board" or "toy".
+        task: a RoboDesk task (`vlmpc.envs.robodesk.TASKS`), a board task kind
+            (`vlmpc.envs.board_tasks.TASK_KINDS`) or a toy task (`TOY_TASKS`); None = the
+            instruction's kind on the board, else the world's default.
+        goal: "image" (the instance's goal image G) or "language" (the instruction L); the board
+            has language only. None = the world's default.
         vlm: a `vlmpc.vlm.make_vlm` spec ("oracle", "openai:gpt-4o", "replay:DIR", ...).
         predictor: "dmvfn" (DMVFN-Act) or "simulator" (the world itself: perfect, privileged).
         checkpoint: DMVFN-Act checkpoint directory; None = the packaged default; "untrained"
             = random weights (latency benchmarks only).
-        preset: planner preset, "cpu" or "paper" (`vlmpc.config.preset`).
+        preset: planner preset (`vlmpc.config.preset`): "cpu" or "paper" for RoboDesk and the
+            toy, "board" for the board; None = the world's default.
         method: one of `vlmpc.config.METHODS`.
-        instance: goal instance j (RoboDesk: row of the goal file; toy: reset seed).
+        instance: goal instance j (RoboDesk: row of the goal file; board and toy: reset seed).
         goals_dir: directory of the RoboDesk goal files.
         seed: the planner's random seed S.
-        max_steps: env steps including the zero-action step (VP²: 15).
+        max_steps: env steps including the zero-action step (VP²: 15; Language Table: 200);
+            None = the world's default.
         num_samples, horizon: override the preset's N and T (None keeps them).
         quality: RoboDesk render quality preset.
         vlm_cache: reply cache directory for network VLMs (shared by parallel episodes).
         vlm_log: JSONL call log for network VLMs.
         device: torch device of the predictor; None = CUDA when present, else CPU.
+        instruction: board only: a fixed instruction (parsed by
+            `vlmpc.envs.board_tasks.parse_instruction`) instead of the instance's sampled one.
+        image_size: board only: side of the observation in pixels, in [32, 512]; None = the
+            DMVFN-Act checkpoint's size, or 96 with the simulator predictor.
     """
 
-    env: Literal["robodesk", "toy"] = "robodesk"
-    task: str = "open_drawer"
-    goal: Literal["image", "language"] = "image"
+    env: Literal["robodesk", "board", "toy"] = "robodesk"
+    task: str | None = None
+    goal: Literal["image", "language"] | None = None
     vlm: str = "oracle"
     predictor: Literal["dmvfn", "simulator"] = "dmvfn"
     checkpoint: str | None = None
-    preset: str = "cpu"
+    preset: str | None = None
     method: str = "vlmpc"
     instance: int = 0
     goals_dir: str = "goals/robodesk"
     seed: int = 0
-    max_steps: int = 15
+    max_steps: int | None = None
     num_samples: int | None = None
     horizon: int | None = None
     quality: str = "fast"
     vlm_cache: str | None = None
     vlm_log: str | None = None
     device: str | None = None
+    instruction: str | None = None
+    image_size: int | None = None
 
     def __post_init__(self) -> None:
-        if self.env not in ("robodesk", "toy"):
-            raise ValueError(f"EpisodeConfig.env must be 'robodesk' or 'toy', got {self.env!r}")
+        if self.env not in WORLDS:
+            raise ValueError(f"EpisodeConfig.env must be one of {WORLDS}, got {self.env!r}")
+        self._resolve_defaults()
         if self.env == "toy" and self.task not in TOY_TASKS:
             raise ValueError(f"EpisodeConfig.task must be one of {TOY_TASKS}, got {self.task!r}")
+        if self.env == "board":
+            self._check_board()
+        elif self.instruction is not None or self.image_size is not None:
+            raise ValueError("EpisodeConfig.instruction and image_size apply to env 'board' only")
         if self.goal not in ("image", "language"):
             raise ValueError(f"EpisodeConfig.goal must be 'image' or 'language', got {self.goal!r}")
         if self.predictor not in ("dmvfn", "simulator"):
@@ -119,18 +155,67 @@ class EpisodeConfig:
             )
         if self.method not in METHODS:
             raise ValueError(f"EpisodeConfig.method must be one of {METHODS}, got {self.method!r}")
-        if self.preset not in ("cpu", "paper"):
-            raise ValueError(f"EpisodeConfig.preset must be 'cpu' or 'paper', got {self.preset!r}")
+        presets = BOARD_PRESETS if self.env == "board" else DESK_PRESETS
+        if self.preset not in presets:
+            raise ValueError(
+                f"EpisodeConfig.preset must be one of {presets} for env {self.env!r}, "
+                f"got {self.preset!r}"
+            )
         if self.instance < 0:
             raise ValueError(f"EpisodeConfig.instance must be >= 0, got {self.instance}")
-        if self.max_steps < 1:
+        if self.max_steps is None or self.max_steps < 1:
             raise ValueError(f"EpisodeConfig.max_steps must be >= 1, got {self.max_steps}")
         for name in ("num_samples", "horizon"):
             value = getattr(self, name)
             if value is not None and value < 1:
                 raise ValueError(f"EpisodeConfig.{name} must be >= 1 or None, got {value}")
-        if self.goal == "language" and self.method in ("vlmpc-pd", "vp2-mppi"):
+        if self.goal == "language" and self.method in PIXEL_METHODS:
+            if self.env == "board":
+                raise ValueError(
+                    f"method {self.method!r} scores pixels against a goal image; the board's "
+                    "tasks are language instructions without goal images (use vlmpc, vlmpc-rs "
+                    "or vlmpc-vs)"
+                )
             raise ValueError(f"method {self.method!r} uses the pixel cost and needs --goal image")
+
+    def _resolve_defaults(self) -> None:
+        task, goal, preset_name, max_steps = WORLD_DEFAULTS[self.env]
+        if self.task is None and self.env == "board" and self.instruction is not None:
+            from vlmpc.envs.board_tasks import parse_instruction
+
+            task = parse_instruction(self.instruction).kind
+        for name, default in (
+            ("task", task),
+            ("goal", goal),
+            ("preset", preset_name),
+            ("max_steps", max_steps),
+        ):
+            if getattr(self, name) is None:
+                object.__setattr__(self, name, default)
+
+    def _check_board(self) -> None:
+        from vlmpc.envs.board_tasks import TASK_KINDS, parse_instruction
+
+        if self.task not in TASK_KINDS:
+            raise ValueError(
+                f"EpisodeConfig.task must be a board task kind {TASK_KINDS}, got {self.task!r}"
+            )
+        if self.goal != "language":
+            raise ValueError(
+                "EpisodeConfig.goal must be 'language' on the board: its tasks are instructions "
+                "without goal images"
+            )
+        if self.instruction is not None:
+            kind = parse_instruction(self.instruction).kind
+            if kind != self.task:
+                raise ValueError(
+                    f"EpisodeConfig.instruction {self.instruction!r} is a {kind} task, "
+                    f"not {self.task}"
+                )
+        if self.image_size is not None and not 32 <= self.image_size <= 512:
+            raise ValueError(
+                f"EpisodeConfig.image_size must be in [32, 512] or None, got {self.image_size}"
+            )
 
 
 def planner_config(
@@ -340,11 +425,16 @@ class Episode:
 
 
 def _task_index(config: EpisodeConfig) -> int:
+    task = str(config.task)
     if config.env == "toy":
-        return TOY_TASKS.index(config.task)
+        return TOY_TASKS.index(task)
+    if config.env == "board":
+        from vlmpc.envs.board_tasks import TASK_KINDS
+
+        return TASK_KINDS.index(task)
     from vlmpc.envs.robodesk import TASKS
 
-    return TASKS.index(config.task)
+    return TASKS.index(task)
 
 
 def describe_vlm(spec: str) -> str:
@@ -386,11 +476,12 @@ def _build_toy(config: EpisodeConfig) -> tuple[Env, Predictor, VLM, Task, np.nda
 
     if config.vlm.strip() != "oracle":
         raise ValueError("the toy world only has its privileged oracle VLM (--vlm oracle)")
-    env = ToyPointEnv(with_obstacle=config.task == "avoid", task=config.task)
+    name = str(config.task)
+    env = ToyPointEnv(with_obstacle=name == "avoid", task=name)
     env.reset(seed=config.instance)
     start = env.get_state()
     goal_task = env.goal_task()
-    task = Task(config.task, INSTRUCTIONS[config.task], goal_task.goal_image)
+    task = Task(name, INSTRUCTIONS[name], goal_task.goal_image)
     return env, ToyPredictor(env), ToyOracleVLM(), task, start
 
 
@@ -401,14 +492,15 @@ def _build_robodesk(
     from vlmpc.envs.robodesk_goals import load_goals
     from vlmpc.vlm.factory import make_vlm
 
-    goals = load_goals(config.goals_dir, config.task)
+    name = str(config.task)
+    goals = load_goals(config.goals_dir, name)
     if config.instance >= len(goals):
         raise ValueError(
             f"--instance must be in [0, {len(goals) - 1}] for {config.goals_dir}/{config.task}.npz,"
             f" got {config.instance}"
         )
     oracle = config.vlm.strip() == "oracle"
-    env = RoboDeskEnv(config.task, image_size=64, quality=config.quality, boxes=oracle)
+    env = RoboDeskEnv(name, image_size=64, quality=config.quality, boxes=oracle)
     predictor: Predictor
     if config.predictor == "simulator":
         from vlmpc.prediction.simulator import make_simulator_predictor
@@ -421,8 +513,65 @@ def _build_robodesk(
         vlm = make_vlm(
             config.vlm, world="robodesk", cache_dir=config.vlm_cache, log_path=config.vlm_log
         )
-    task = Task(config.task, INSTRUCTIONS[config.task], goals.goal_images[config.instance])
+    task = Task(name, INSTRUCTIONS[name], goals.goal_images[config.instance])
     return env, predictor, vlm, task, goals.start_states[config.instance]
+
+
+def _build_board(config: EpisodeConfig) -> tuple[Env, Predictor, VLM | None, Task, np.ndarray]:
+    from vlmpc.envs.board import ACTION_SPACE, BoardEnv
+    from vlmpc.vlm.factory import make_vlm
+
+    predictor: Predictor | None = None
+    size = config.image_size
+    if config.predictor == "dmvfn":
+        if config.checkpoint in (None, "default"):
+            raise ValueError(
+                "the packaged DMVFN-Act checkpoint is RoboDesk's (5 action axes, not the board's "
+                "2): pass --checkpoint of a board checkpoint (`vlmpc train --data data/board "
+                "--init ...`), 'untrained', or use --predictor simulator"
+            )
+        if config.checkpoint == "untrained":
+            from vlmpc.prediction.dmvfn_act import DMVFNAct, DMVFNActConfig
+            from vlmpc.prediction.normalization import ActionNorm
+            from vlmpc.prediction.rollout import DMVFNActPredictor
+
+            model = DMVFNAct(DMVFNActConfig(action_dim=ACTION_SPACE.dim, image_size=size or 96))
+            dev = config.device or ("cuda" if torch.cuda.is_available() else "cpu")
+            norm = ActionNorm.from_bounds(ACTION_SPACE.low, ACTION_SPACE.high, ACTION_SPACE.names)
+            dmvfn = DMVFNActPredictor(model, norm, dev)
+        else:
+            loaded = load_dmvfn(config.checkpoint, config.device)
+            from vlmpc.prediction.rollout import DMVFNActPredictor
+
+            assert isinstance(loaded, DMVFNActPredictor)
+            dmvfn = loaded
+        if dmvfn.action_dim != ACTION_SPACE.dim:
+            raise ValueError(
+                f"checkpoint {config.checkpoint} predicts {dmvfn.action_dim} action axes; the "
+                f"board has {ACTION_SPACE.dim} (dx, dy)"
+            )
+        if size is not None and size != dmvfn.image_size:
+            raise ValueError(
+                f"--image-size {size} differs from the checkpoint's image size {dmvfn.image_size}"
+            )
+        size = dmvfn.image_size
+        predictor = dmvfn
+    oracle = config.vlm.strip() == "oracle"
+    env = BoardEnv(
+        str(config.task), instruction=config.instruction, image_size=size or 96, boxes=oracle
+    )
+    env.reset(seed=config.instance)
+    start = env.get_state()
+    if predictor is None:
+        from vlmpc.prediction.simulator import make_simulator_predictor
+
+        predictor = make_simulator_predictor(env)
+    vlm: VLM | None = None
+    if config.method != "vp2-mppi":
+        vlm = make_vlm(
+            config.vlm, world="board", cache_dir=config.vlm_cache, log_path=config.vlm_log
+        )
+    return env, predictor, vlm, env.current_task(), start
 
 
 def build_episode(
@@ -438,6 +587,8 @@ def build_episode(
     if config.env == "toy":
         env, predictor, inner_vlm, full_task, start = _build_toy(config)
         inner: VLM | None = None if config.method == "vp2-mppi" else inner_vlm
+    elif config.env == "board":
+        env, predictor, inner, full_task, start = _build_board(config)
     else:
         env, predictor, inner, full_task, start = _build_robodesk(config)
     goal_image = full_task.goal_image
@@ -448,7 +599,7 @@ def build_episode(
     recorder = RecordingPredictor(predictor)
     vlm = MeteredVLM(inner, vlm_limiter) if inner is not None else None
     pconf = planner_config(
-        config.preset, config.method, config.num_samples, config.horizon, env.action_space.dim
+        str(config.preset), config.method, config.num_samples, config.horizon, env.action_space.dim
     )
     planner = build_planner(pconf, vlm, recorder, env.action_space)
     checkpoint = config.checkpoint or ("default" if config.predictor == "dmvfn" else None)
@@ -468,6 +619,9 @@ def build_episode(
         "num_samples": pconf.sampling.num_samples,
         "horizon": pconf.sampling.horizon,
     }
+    if config.env == "board":
+        description["instruction"] = full_task.instruction
+        description["image_size"] = env.image_size
     return Episode(
         config,
         RecordingEnv(env),

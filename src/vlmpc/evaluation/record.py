@@ -11,7 +11,10 @@ With ``out_dir`` it also writes::
 Summary (``SUMMARY_VERSION`` 1): the episode's identity (env, task, method, seed, instance, goal),
 what produced it (VLM, predictor, checkpoint, preset, N, T), the outcome (success,
 first_success_step = planned steps to success, steps, stop_reason), wall time and time to
-success, VLM calls and seconds, and ``records``, one per env step.
+success, VLM calls and seconds, and ``records``, one per env step. Worlds that score a reward
+(the board: in [0, 100], VLP's share of blocks in distinct areas for ``all_to_areas``, else 0 or
+100) add ``reward`` (of the final state) and ``max_reward`` (over the recorded states); language
+tasks add ``instruction``.
 """
 
 from __future__ import annotations
@@ -120,10 +123,14 @@ def play(
     start = time.perf_counter()
     last = (0, 0.0)
     first_success_s: float | None = None
+    rewards: list[float] = []
 
     def on_step(rec: StepRecord) -> None:
         nonlocal last, first_success_s
         now = time.perf_counter() - start
+        reward = episode.env.observations[-1].privileged.get("reward")
+        if reward is not None:
+            rewards.append(float(reward))
         snap = vlm.snapshot() if vlm is not None else (0, 0.0)
         row = _record_to_dict(rec, snap[0] - last[0], snap[1] - last[1], now)
         last = snap
@@ -153,6 +160,7 @@ def play(
             )
             write_png(out / "steps" / f"step_{rec.step:02d}.png", figure)
 
+    assert cfg.max_steps is not None  # EpisodeConfig resolves the world's default
     result = run_episode(
         episode.env,
         episode.planner,
@@ -194,6 +202,11 @@ def play(
         ),
         "records": records,
     }
+    if episode.task.instruction is not None:
+        summary["instruction"] = episode.task.instruction
+    if rewards:
+        summary["reward"] = round(rewards[-1], 4)
+        summary["max_reward"] = round(max(rewards), 4)
     if out is not None:
         final = result.final_observation
         frames.append(

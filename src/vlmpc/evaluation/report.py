@@ -5,8 +5,11 @@ Reads ``RUN_DIR/run.json`` and every ``RUN_DIR/episodes/<method>/<task>/*.json``
 
     report.md              header (VLM, predictor and checkpoint, preset, machine, exact command),
                            success per method and task with a 95 % Wilson interval, mean time and
-                           planned steps to success, VLM calls and latency per step; the ablation
-                           table (paper Table III: success rate and time per task and method)
+                           planned steps to success, VLM calls and latency per step, and, for
+                           worlds that score a reward (the board), the mean final reward in
+                           [0, 100] (the paper's Table II column for "move all blocks to
+                           different areas"); the ablation table (paper Table III: success rate
+                           and time per task and method)
     results.csv            the per-(method, task) numbers, plus one "all" row per method
     success_by_task.png    bar chart of success per task, one bar per method (paper Fig. 5)
     ablation.png           the ablation table as a figure
@@ -63,6 +66,7 @@ class Row:
     vlm_calls_per_step: float | None
     vlm_seconds_per_step: float | None
     vlm_seconds_per_call: float | None
+    mean_reward: float | None = None
 
 
 def load_episodes(run_dir: Path | str) -> list[dict[str, Any]]:
@@ -112,6 +116,7 @@ def _row(method: str, task: str, eps: Sequence[dict[str, Any]]) -> Row:
         vlm_calls_per_step=calls / steps if steps else None,
         vlm_seconds_per_step=seconds / steps if steps else None,
         vlm_seconds_per_call=seconds / calls if calls else None,
+        mean_reward=_mean([float(e["reward"]) for e in eps if e.get("reward") is not None]),
     )
 
 
@@ -187,10 +192,12 @@ def _header(run_dir: Path, meta: dict[str, Any], episodes: Sequence[dict[str, An
 
 
 def _main_table(rows: Sequence[Row]) -> list[str]:
+    rewarded = any(r.mean_reward is not None for r in rows)
     lines = [
         "| method | task | episodes | successes | success % | 95 % CI (Wilson) | "
-        "time to success (s) | planned steps to success | VLM calls / step | VLM s / step |",
-        "|---|---|---:|---:|---:|---|---:|---:|---:|---:|",
+        "time to success (s) | planned steps to success | VLM calls / step | VLM s / step |"
+        + (" reward (0–100) |" if rewarded else ""),
+        "|---|---|---:|---:|---:|---|---:|---:|---:|---:|" + ("---:|" if rewarded else ""),
     ]
     for r in rows:
         name = f"**{r.task}**" if r.task == "all" else r.task
@@ -199,6 +206,7 @@ def _main_table(rows: Sequence[Row]) -> list[str]:
             f"{_pct(r.ci_low)}–{_pct(r.ci_high)} | {_fmt(r.mean_time_to_success_s, 1)} | "
             f"{_fmt(r.mean_steps_to_success, 1)} | {_fmt(r.vlm_calls_per_step)} | "
             f"{_fmt(r.vlm_seconds_per_step, 3)} |"
+            + (f" {_fmt(r.mean_reward, 1)} |" if rewarded else "")
         )
     return lines
 
@@ -308,7 +316,14 @@ def write_report(run_dir: Path | str, out: Path | str | None = None) -> dict[str
     lines += ["", "## Success per method and task", "", *_main_table(rows), ""]
     lines += [
         "Time and planned steps to success average over the successful episodes only; "
-        "VLM latency is the wall time of the VLM questions (with a cache: hits included).",
+        "VLM latency is the wall time of the VLM questions (with a cache: hits included)."
+        + (
+            " Reward: the world's score of the final state in [0, 100], averaged over every "
+            "episode (board: the share of blocks in distinct areas for all_to_areas, as VLP's "
+            "reward; 0 or 100 for the single-block kinds)."
+            if any(r.mean_reward is not None for r in rows)
+            else ""
+        ),
         "",
         "## Ablation (as the paper's Table III): success % / mean time to success (s)",
         "",

@@ -2,8 +2,11 @@
 
 A run is a grid of jobs (method × task × seed × instance) under the VP² protocol (REFERENCE.md
 §1): reset to the instance's start state, one zero-action step, 14 planned steps; success if any
-recorded state succeeds. An episode stops at its first successful state (the same success as
-running to the limit, in less time) or when φ_s says the task is done. Layout::
+recorded state succeeds. Suite "board" runs the block board's task kinds from language
+instructions (instance j = reset seed j, at most 200 env steps as Language Table's evaluation;
+`vlmpc.evaluation.compose` holds the world defaults). An episode stops at its first successful
+state (the same success as running to the limit, in less time) or when φ_s says the task is done.
+Layout::
 
     RUN_DIR/run.json                                  config, exact commands, machine
     RUN_DIR/log.jsonl                                 one line per event (start, done, error)
@@ -52,6 +55,7 @@ __all__ = [
     "plan_jobs",
     "read_episode",
     "run_eval",
+    "suite_tasks",
     "write_json_atomic",
 ]
 
@@ -65,13 +69,15 @@ class EvalConfig:
     """A benchmark run.
 
     Attributes:
-        suite: "robodesk" (VP² tasks) or "toy" (the toy world, for tests).
+        suite: "robodesk" (VP² tasks), "board" (the block board's task kinds) or "toy" (the toy
+            world, for tests).
         tasks: tasks of the suite to run.
         instances: goal instances per task, j = 0 … instances−1 (VP²: 30).
         seeds: planner seeds S (VP²: 1–4).
         methods: `vlmpc.config.METHODS` to compare.
         goal, vlm, predictor, checkpoint, preset, num_samples, horizon, quality, goals_dir,
-            max_steps: as in `vlmpc.evaluation.compose.EpisodeConfig`.
+            max_steps, image_size: as in `vlmpc.evaluation.compose.EpisodeConfig` (None takes
+            the suite's world default, resolved here so that run.json records it).
         workers: local worker processes (1 = run in this process).
         ray_address: Ray cluster address ("local" for a local instance), or None.
         vlm_concurrency: at most this many VLM calls at once across all workers.
@@ -83,35 +89,45 @@ class EvalConfig:
     instances: int = 30
     seeds: tuple[int, ...] = (1,)
     methods: tuple[str, ...] = ("vlmpc",)
-    goal: str = "image"
+    goal: str | None = None
     vlm: str = "oracle"
     predictor: str = "dmvfn"
     checkpoint: str | None = None
-    preset: str = "cpu"
+    preset: str | None = None
     num_samples: int | None = None
     horizon: int | None = None
     quality: str = "fast"
     goals_dir: str = "goals/robodesk"
-    max_steps: int = 15
+    max_steps: int | None = None
     workers: int = 1
     ray_address: str | None = None
     vlm_concurrency: int = 4
     threads: int = 1
+    image_size: int | None = None
 
     def __post_init__(self) -> None:
         from vlmpc.config import METHODS
-        from vlmpc.evaluation.compose import TOY_TASKS
+        from vlmpc.evaluation.compose import PIXEL_METHODS, WORLD_DEFAULTS, WORLDS
 
-        if self.suite not in ("robodesk", "toy"):
-            raise ValueError(f"EvalConfig.suite must be 'robodesk' or 'toy', got {self.suite!r}")
-        known = TOY_TASKS if self.suite == "toy" else _robodesk_tasks()
+        if self.suite not in WORLDS:
+            raise ValueError(f"EvalConfig.suite must be one of {WORLDS}, got {self.suite!r}")
+        _, goal, preset_name, max_steps = WORLD_DEFAULTS[self.suite]
+        for name, default in (("goal", goal), ("preset", preset_name), ("max_steps", max_steps)):
+            if getattr(self, name) is None:
+                object.__setattr__(self, name, default)
+        known = suite_tasks(self.suite)
         if not self.tasks or any(t not in known for t in self.tasks):
             raise ValueError(
                 f"EvalConfig.tasks must be a non-empty subset of {known}, got {self.tasks}"
             )
         if not self.methods or any(m not in METHODS for m in self.methods):
             raise ValueError(f"EvalConfig.methods must be among {METHODS}, got {self.methods}")
-        pixel_only = [m for m in self.methods if m in ("vlmpc-pd", "vp2-mppi")]
+        pixel_only = [m for m in self.methods if m in PIXEL_METHODS]
+        if self.suite == "board" and pixel_only:
+            raise ValueError(
+                f"methods {pixel_only} score pixels against a goal image; the board's tasks are "
+                "language instructions without goal images (use vlmpc, vlmpc-rs or vlmpc-vs)"
+            )
         if self.goal == "language" and pixel_only:
             raise ValueError(f"methods {pixel_only} use the pixel cost and need goal='image'")
         if not self.seeds:
@@ -126,7 +142,16 @@ class EvalConfig:
         return {k: v for k, v in asdict(self).items() if k not in EXECUTION_FIELDS}
 
 
-def _robodesk_tasks() -> tuple[str, ...]:
+def suite_tasks(suite: str) -> tuple[str, ...]:
+    """Every task of a suite ("robodesk", "board" or "toy")."""
+    if suite == "toy":
+        from vlmpc.evaluation.compose import TOY_TASKS
+
+        return TOY_TASKS
+    if suite == "board":
+        from vlmpc.envs.board_tasks import TASK_KINDS
+
+        return TASK_KINDS
     from vlmpc.envs.robodesk import TASKS
 
     return TASKS
@@ -147,13 +172,17 @@ class Job:
 
 
 def plan_jobs(config: EvalConfig) -> list[Job]:
-    """Every job of the run, ordered by method, task, seed, instance."""
+    """Every job of the run, ordered by seed, instance, method, task.
+
+    Instance-major, so that a run stopped early (or a report read while it runs) holds about the
+    same number of episodes in every (method, task) cell.
+    """
     return [
         Job(m, t, s, j)
-        for m in config.methods
-        for t in config.tasks
         for s in config.seeds
         for j in range(config.instances)
+        for m in config.methods
+        for t in config.tasks
     ]
 
 
@@ -264,6 +293,7 @@ def _episode_config(config: EvalConfig, job: Job, run_dir: Path) -> dict[str, An
         "horizon": config.horizon,
         "quality": config.quality,
         "vlm_cache": str(run_dir / "vlm_cache") if network else None,
+        "image_size": config.image_size,
     }
 
 

@@ -76,6 +76,9 @@ def make_simulator_predictor(live: Any, **env_kwargs: Any) -> SimulatorPredictor
             boxes=False,
             **env_kwargs,
         )
+        # the copy's observations still compute sub-goals: "all_to_areas" needs the live
+        # episode's goal and block -> area assignment (only frames are read from the copy)
+        sim.set_goal(live.goal, dict(live.assignment) or None)
     else:
         raise TypeError(f"no simulator copy is known for {type(live).__name__}")
     return SimulatorPredictor(live, sim)
