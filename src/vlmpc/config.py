@@ -14,11 +14,16 @@ Presets (``preset(name)``):
 - ``"vp2"``: the VP² MPPI baseline (REFERENCE.md §1): N = 200, T = 10, γ = 0.05,
   σ = [0.5, 0.5, 0.5, 0.1, 0.1] (RoboDesk's five axes), AR(1) β = 0.5.
 - ``"board"``: the block board (`vlmpc.envs.board`), whose actions are Δ(x, y) in metres within
-  ±0.1: w_m = 0.02 m, σ = 0.01 m, AR(1) β = 0.5, N = 24, T = 3. The oracle driving the board by
-  its signs alone succeeded 3/3 per task kind at 0.02 m sign steps and 0/3 on three kinds at
-  ±0.1 m (the pusher itself pushes 2.5 cm a step), so μ_VLM must be a 2 cm step; σ = w_m / 2
-  keeps most samples moving the way the signs say. N·T = 72 board steps of ≈ 10 ms for the
-  simulator predictor keep a planning step under a second on a 2-core CPU.
+  ±0.1: w_m = 0.02 m, σ = 0.005 m, AR(1) β = 0.5, N = 24, T = 3, w_VLM = w_sub = 0.5. The
+  oracle driving the board by its signs alone succeeded 3/3 per task kind at 0.02 m sign steps
+  and 0/3 on three kinds at ±0.1 m (the pusher itself pushes 2.5 cm a step), so μ_VLM must be a
+  2 cm step. σ: with the simulator predictor and the oracle, block_to_area instance 0 took 133
+  planned steps at σ = 0.01 m, 38 at σ = 0.005, 27 at σ = 0.003 (signs alone: 26): a wider σ
+  lets the knowledge cost (effector to the block's centre, away from the other blocks) pull the
+  effector off the pusher's path around the block, and μ_sub carries that pull to the next
+  step; σ = 0.005 solved separate and block_to_block instance 0 in 26 and 15 steps. (w_VLM = 1,
+  w_sub = 0 at σ = 0.01 did as well, 25 steps on both kinds, but leaves eq. 3.) N·T = 72 board
+  steps of ≈ 10 ms for the simulator predictor keep a planning step near a second on 2 cores.
 """
 
 from __future__ import annotations
@@ -270,7 +275,7 @@ def preset(name: str) -> PlannerConfig:
     if name == "board":
         return PlannerConfig(
             sampling=SamplingConfig(
-                num_samples=24, horizon=3, sigma=(0.01,), w_move=0.02, ar_beta=0.5
+                num_samples=24, horizon=3, sigma=(0.005,), w_move=0.02, ar_beta=0.5
             )
         )
     raise ValueError(f"preset name must be one of {PRESETS}, got {name!r}")

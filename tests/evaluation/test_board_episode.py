@@ -31,7 +31,7 @@ def test_board_defaults_come_from_the_world() -> None:
     moon = EpisodeConfig(env="board", instruction="separate the red moon from the blue cube")
     assert moon.task == "separate"
     sampling = preset("board").sampling
-    assert sampling.w_move == pytest.approx(0.02) and sampling.sigma == (0.01,)
+    assert sampling.w_move == pytest.approx(0.02) and sampling.sigma == (0.005,)
 
 
 @pytest.mark.parametrize(

@@ -13,7 +13,10 @@ Policies (RoboDesk, ``world="robodesk"``):
 Policies (the block board, ``world="board"``; a task kind of `vlmpc.envs.board_tasks` per
 episode, actions Δ(x, y) in metres within ±0.1):
     scripted_noisy: `vlmpc.envs.board_solvers.PushSolver` with Gaussian action noise of std
-        0.1–0.4 × 0.1 m; it walks to a block and pushes it toward its sub-goal.
+        0.1–0.4 × 0.1 m; it walks to a block and pushes it toward its sub-goal. Once the task is
+        done the random walker below takes over: a solver at rest would record frozen frames
+        (measured in a first 60-episode store: 65–83 % of the steps of scripted ``separate``
+        episodes were still, so copy-last scored 61 dB on held-out windows).
     random_ar1: the same AR(1) exploration with σ ∈ [0.03, 0.08] m, pulled back toward the board
         when the effector comes within 5 cm of its edge (the env clips it to the board).
 """
@@ -168,14 +171,20 @@ def _collect_board_episode(
     scripted = rng.random() < cfg.scripted_fraction
     env = env_for(task)
     obs = env.reset(seed=int(rng.integers(2**31)))  # type: ignore[attr-defined]
+    walker = BoardRandomPolicy(rng, sigma=float(rng.uniform(0.03, 0.08)))
     if scripted:
         policy_name = "scripted_noisy"
         solver = PushSolver(PushSolverConfig(noise=float(rng.uniform(0.1, 0.4))), rng=rng)
-        act: Callable[[Observation], np.ndarray] = solver.act
+
+        def act(o: Observation) -> np.ndarray:
+            action = solver.act(o)
+            return walker.act(o.privileged["positions"]) if solver.done else action
     else:
         policy_name = "random_ar1"
-        walker = BoardRandomPolicy(rng, sigma=float(rng.uniform(0.03, 0.08)))
-        act = lambda o: walker.act(o.privileged["positions"])  # noqa: E731
+
+        def act(o: Observation) -> np.ndarray:
+            return walker.act(o.privileged["positions"])
+
     frames, actions, states = [obs.image], [], [obs.state]
     for _ in range(cfg.length):
         out = env.step(act(obs))  # type: ignore[attr-defined]
