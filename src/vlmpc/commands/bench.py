@@ -27,6 +27,12 @@ def add_arguments(parser: argparse.ArgumentParser) -> None:
     trk.add_argument("--horizon", type=int, default=4, help="steps per episode (default 4)")
     trk.add_argument("--checkpoint", default=None, help="DMVFN-Act checkpoint (default: shipped)")
     trk.add_argument("--seed", type=int, default=0)
+    trk.add_argument(
+        "--search-radius", type=int, nargs="+", default=[6], help="radii to compare (px)"
+    )
+    trk.add_argument(
+        "--motion-weight", type=float, nargs="+", default=[0.1], help="priors λ to compare"
+    )
     for other, module in (
         ("predictor", "vlmpc.commands.bench_predictor"),
         ("planner", "vlmpc.commands.bench_planner"),
@@ -92,7 +98,8 @@ def _run_env(args: argparse.Namespace) -> int:
 
 
 def _run_tracking(args: argparse.Namespace) -> int:
-    from vlmpc.evaluation.bench_tracking import tracking_error
+    from vlmpc.config import TrackerConfig
+    from vlmpc.evaluation.bench_tracking import record_episodes, tracking_error
     from vlmpc.prediction import DMVFNActPredictor
 
     predictor = (
@@ -100,10 +107,23 @@ def _run_tracking(args: argparse.Namespace) -> int:
         if args.checkpoint
         else DMVFNActPredictor.load_default()
     )
-    result = tracking_error(predictor, args.episodes, args.horizon, args.seed)
+    configs = [
+        TrackerConfig(search_radius=r, motion_weight=w)
+        for r in args.search_radius
+        for w in args.motion_weight
+    ]
+    recorded = record_episodes(predictor, args.episodes, args.horizon, args.seed)
     steps = "  ".join(f"{k + 1:>6}" for k in range(args.horizon))
-    print(f"end-effector centre error (px, 64×64 frames), {result.episodes} episodes")
-    print(f"step              {steps}")
-    print("predicted video   " + "  ".join(f"{v:6.2f}" for v in result.predicted))
-    print("true video        " + "  ".join(f"{v:6.2f}" for v in result.true_video))
+    fmt = lambda v: "  ".join(f"{x:6.2f}" for x in v)  # noqa: E731
+    print(f"end-effector centre error (px, 64×64 frames), {len(recorded)} episodes")
+    print(f"{'tracker':<28}{'video':<11}{steps}")
+    static = None
+    for cfg in configs:
+        result = tracking_error(recorded, cfg)
+        static = result.static
+        name = f"ncc r={cfg.search_radius} λ={cfg.motion_weight:g}"
+        print(f"{name:<28}{'predicted':<11}{fmt(result.predicted)}")
+        print(f"{name:<28}{'true':<11}{fmt(result.true_video)}")
+    if static is not None:
+        print(f"{'static box (true motion)':<28}{'-':<11}{fmt(static)}")
     return 0

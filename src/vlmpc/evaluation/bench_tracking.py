@@ -3,8 +3,11 @@
 For each episode: a seeded start, one zero step (the two context frames), then T noisy scripted
 actions executed in the simulator, which gives the true frames and the true segmentation box of
 the end effector after each action. The predictor rolls the same actions out from the same
-context; the tracker follows the end-effector box through (a) the predicted video and (b) the
-true video (the tracker's own error). Errors are box-centre distances in pixels of the frames.
+context. The episodes are recorded once; then every tracker setting follows the end-effector box
+through (a) the predicted video and (b) the true video (the tracker's own error), side by side on
+the same frames. A "static" row (the box never moves) is the floor any tracker must beat, and
+the true displacement shows how far the end effector really went. Errors are box-centre
+distances in pixels of the frames.
 """
 
 from __future__ import annotations
@@ -19,14 +22,44 @@ from vlmpc.envs.robodesk import TASKS, RoboDeskEnv
 from vlmpc.envs.robodesk_solvers import ScriptedSolver
 from vlmpc.prediction.predictor import Predictor
 from vlmpc.tracking import build_tracker
+from vlmpc.types import Box
+
+__all__ = ["RecordedEpisode", "TrackingError", "record_episodes", "tracking_error"]
+
+
+@dataclass
+class RecordedEpisode:
+    """One recorded episode: the start frame and box, the true and the predicted video.
+
+    Attributes:
+        image: O_t, uint8 (H, W, 3), the frame the start box is measured on.
+        start: the end effector's true box on ``image``.
+        truth: per step, the true box after that action (None where not visible).
+        true_video: (1, T, 3, H, W) float in [0, 1], the simulator's frames.
+        predicted: (1, T, 3, H, W) float in [0, 1], the predictor's rollout of the same actions.
+    """
+
+    image: np.ndarray
+    start: Box
+    truth: list[Box | None]
+    true_video: torch.Tensor
+    predicted: torch.Tensor
 
 
 @dataclass
 class TrackingError:
-    """Mean centre error (pixels) per horizon step, over episodes where the box was visible."""
+    """Mean centre error (pixels) per horizon step, over episodes where the box was visible.
 
-    predicted: np.ndarray  # (T,)
-    true_video: np.ndarray  # (T,)
+    Attributes:
+        predicted: (T,) the tracker on the predicted videos.
+        true_video: (T,) the tracker on the true videos.
+        static: (T,) a box that never moves (equals the mean true displacement from the start).
+        episodes: episodes used.
+    """
+
+    predicted: np.ndarray
+    true_video: np.ndarray
+    static: np.ndarray
     episodes: int
 
 
@@ -35,16 +68,13 @@ def _to_video(frames: list[np.ndarray]) -> torch.Tensor:
     return torch.from_numpy(arr).permute(0, 1, 4, 2, 3).float().div_(255.0)
 
 
-def tracking_error(
+def record_episodes(
     predictor: Predictor, episodes: int = 7, horizon: int = 4, seed: int = 0, noise: float = 0.2
-) -> TrackingError:
-    """Runs ``episodes`` episodes (tasks in turn) and returns the per-step centre errors."""
+) -> list[RecordedEpisode]:
+    """Runs ``episodes`` episodes (tasks in turn) in the simulator and the predictor."""
     if episodes < 1 or horizon < 1:
         raise ValueError(f"episodes and horizon must be >= 1, got {episodes}, {horizon}")
-    tracker = build_tracker(TrackerConfig())
-    pred_err: list[list[float]] = [[] for _ in range(horizon)]
-    true_err: list[list[float]] = [[] for _ in range(horizon)]
-    used = 0
+    out: list[RecordedEpisode] = []
     for e in range(episodes):
         task = TASKS[e % len(TASKS)]
         env = RoboDeskEnv(task, boxes=True)
@@ -65,14 +95,48 @@ def tracking_error(
             truth.append(current.privileged["boxes"].get("end_effector"))
         env.close()
         context = np.stack([obs.image, obs.image])
-        videos = predictor.rollout(context, np.zeros((2, 5)), np.stack(actions)[None])
-        for video, errs in ((videos, pred_err), (_to_video(frames), true_err)):
-            boxes = tracker.track(obs.image, [start], video).boxes[0, :, 0]  # (T, 4)
-            for k, true_box in enumerate(truth):
-                if true_box is not None:
-                    cx, cy = (boxes[k, 0] + boxes[k, 2]) / 2, (boxes[k, 1] + boxes[k, 3]) / 2
-                    tx, ty = true_box.center
-                    errs[k].append(float(np.hypot(cx - tx, cy - ty)))
-        used += 1
-    mean = lambda errs: np.array([np.mean(v) if v else np.nan for v in errs])  # noqa: E731
-    return TrackingError(mean(pred_err), mean(true_err), used)
+        predicted = predictor.rollout(context, np.zeros((2, 5)), np.stack(actions)[None])
+        out.append(RecordedEpisode(obs.image, start, truth, _to_video(frames), predicted))
+    return out
+
+
+def _centre_errors(boxes: np.ndarray, truth: list[Box | None]) -> list[float | None]:
+    """(T, 4) tracked boxes vs true boxes -> per-step centre distance (None: not visible)."""
+    errs: list[float | None] = []
+    for k, true_box in enumerate(truth):
+        if true_box is None:
+            errs.append(None)
+            continue
+        cx, cy = (boxes[k, 0] + boxes[k, 2]) / 2, (boxes[k, 1] + boxes[k, 3]) / 2
+        tx, ty = true_box.center
+        errs.append(float(np.hypot(cx - tx, cy - ty)))
+    return errs
+
+
+def _mean(per_episode: list[list[float | None]], horizon: int) -> np.ndarray:
+    out = np.full(horizon, np.nan)
+    for k in range(horizon):
+        vals = [e[k] for e in per_episode if e[k] is not None]
+        if vals:
+            out[k] = float(np.mean(vals))
+    return out
+
+
+def tracking_error(
+    recorded: list[RecordedEpisode], config: TrackerConfig | None = None
+) -> TrackingError:
+    """The per-step centre errors of one tracker setting on recorded episodes."""
+    if not recorded:
+        raise ValueError("recorded must hold at least one episode")
+    tracker = build_tracker(config or TrackerConfig())
+    horizon = len(recorded[0].truth)
+    pred, true, static = [], [], []
+    for ep in recorded:
+        for video, errs in ((ep.predicted, pred), (ep.true_video, true)):
+            boxes = tracker.track(ep.image, [ep.start], video).boxes[0, :, 0]  # (T, 4)
+            errs.append(_centre_errors(boxes, ep.truth))
+        fixed = np.tile(ep.start.as_array(), (horizon, 1))
+        static.append(_centre_errors(fixed, ep.truth))
+    return TrackingError(
+        _mean(pred, horizon), _mean(true, horizon), _mean(static, horizon), len(recorded)
+    )
