@@ -130,7 +130,9 @@ def tracking_error(
         raise ValueError("recorded must hold at least one episode")
     tracker = build_tracker(config or TrackerConfig())
     horizon = len(recorded[0].truth)
-    pred, true, static = [], [], []
+    pred: list[list[float | None]] = []
+    true: list[list[float | None]] = []
+    static: list[list[float | None]] = []
     for ep in recorded:
         for video, errs in ((ep.predicted, pred), (ep.true_video, true)):
             boxes = tracker.track(ep.image, [ep.start], video).boxes[0, :, 0]  # (T, 4)
