@@ -116,7 +116,7 @@ def _centre_errors(boxes: np.ndarray, truth: list[Box | None]) -> list[float | N
 def _mean(per_episode: list[list[float | None]], horizon: int) -> np.ndarray:
     out = np.full(horizon, np.nan)
     for k in range(horizon):
-        vals = [e[k] for e in per_episode if e[k] is not None]
+        vals = [v for e in per_episode if (v := e[k]) is not None]
         if vals:
             out[k] = float(np.mean(vals))
     return out
