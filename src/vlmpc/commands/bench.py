@@ -33,6 +33,9 @@ def add_arguments(parser: argparse.ArgumentParser) -> None:
     trk.add_argument(
         "--motion-weight", type=float, nargs="+", default=[0.1], help="priors λ to compare"
     )
+    trk.add_argument(
+        "--template-pad", type=int, nargs="+", default=[2], help="template margins to compare"
+    )
     for other, module in (
         ("predictor", "vlmpc.commands.bench_predictor"),
         ("planner", "vlmpc.commands.bench_planner"),
@@ -108,9 +111,10 @@ def _run_tracking(args: argparse.Namespace) -> int:
         else DMVFNActPredictor.load_default()
     )
     configs = [
-        TrackerConfig(search_radius=r, motion_weight=w)
+        TrackerConfig(search_radius=r, motion_weight=w, template_pad=p)
         for r in args.search_radius
         for w in args.motion_weight
+        for p in args.template_pad
     ]
     recorded = record_episodes(predictor, args.episodes, args.horizon, args.seed)
     steps = "  ".join(f"{k + 1:>6}" for k in range(args.horizon))
@@ -121,7 +125,7 @@ def _run_tracking(args: argparse.Namespace) -> int:
     for cfg in configs:
         result = tracking_error(recorded, cfg)
         static = result.static
-        name = f"ncc r={cfg.search_radius} λ={cfg.motion_weight:g}"
+        name = f"ncc r={cfg.search_radius} λ={cfg.motion_weight:g} pad={cfg.template_pad}"
         print(f"{name:<28}{'predicted':<11}{fmt(result.predicted)}")
         print(f"{name:<28}{'true':<11}{fmt(result.true_video)}")
     if static is not None:
