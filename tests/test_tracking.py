@@ -129,3 +129,43 @@ def test_opencv_adapter() -> None:
         OpenCVTracker(TrackerConfig(method="opencv", opencv_algorithm="csrt"))
     except ImportError as err:
         assert "opencv-contrib-python-headless" in str(err)
+
+
+def test_action_prior_follows_motion_beyond_the_search_radius() -> None:
+    # sample 0 moves +5 px a step, sample 1 −5 px, sample 2 stays: each by its own action
+    actions = np.zeros((3, 3, 2))
+    actions[0, :, 0], actions[1, :, 0] = 1.0, -1.0
+    start = np.array([18, 10])
+    pos = start + np.cumsum(actions * np.array([5, 0]), axis=1).astype(int)  # (3, 3, 2)
+    video = _square_video(pos, size=40)
+    image = (video[0, 0].permute(1, 2, 0).numpy() * 0).astype(np.uint8)
+    image[10:14, 18:22] = 255
+    box = [Box(18, 10, 22, 14)]
+    truth = pos + 2.0  # square centres
+    prior = TrackerConfig(
+        search_radius=2, motion_weight=0.5, action_jacobian=((5, 0), (0, 0)), jacobian_size=40
+    )
+    tracked = NCCTracker(prior).track(image, box, video, actions)
+    centre = (tracked.boxes[:, :, 0, :2] + tracked.boxes[:, :, 0, 2:]) / 2
+    assert np.abs(centre - truth).max() < 0.5
+    plain = NCCTracker(TrackerConfig(search_radius=2, motion_weight=0.5)).track(
+        image, box, video, actions
+    )
+    plain_centre = (plain.boxes[:, :, 0, :2] + plain.boxes[:, :, 0, 2:]) / 2
+    assert np.abs(plain_centre[:2, -1] - truth[:2, -1]).max() > 4.0  # lost the moving ones
+    # without actions the prior is off: the same as the plain tracker
+    no_actions = NCCTracker(prior).track(image, box, video)
+    np.testing.assert_allclose(no_actions.boxes, plain.boxes)
+
+
+def test_action_prior_checks_its_inputs() -> None:
+    with pytest.raises(ValueError, match="action_jacobian"):
+        TrackerConfig(action_jacobian=((1.0, 2.0), (3.0,)))  # type: ignore[arg-type]
+    with pytest.raises(ValueError, match="action_jacobian"):
+        TrackerConfig(action_jacobian=((1.0, float("nan")), (0.0, 0.0)))
+    video = torch.zeros(2, 3, 3, 16, 16)
+    tracker = NCCTracker(TrackerConfig(action_jacobian=((1.0, 0.0), (0.0, 1.0))))
+    with pytest.raises(ValueError, match="actions must be"):
+        tracker.track(
+            np.zeros((16, 16, 3), np.uint8), [Box(4, 4, 8, 8)], video, np.zeros((2, 2, 2))
+        )

@@ -127,6 +127,13 @@ class TrackerConfig:
             (a uniformly coloured box alone has no texture to correlate).
         motion_weight: λ of the motion prior, score = NCC − λ·(d / search_radius)².
         min_confidence: below this NCC peak the box is "lost" and keeps its previous position.
+        action_jacobian: optional action prior for the end effector (the first box): its image
+            motion per env step ≈ J·a, J given as rows (du, dv) of pixels per action unit, one
+            column per action axis (zero-padded to the action's length), measured on frames
+            of ``jacobian_size`` pixels (scaled to the predicted frames). The search window
+            and the motion prior are then centred on the previous position + J·a of each
+            candidate's own action. None: no action prior.
+        jacobian_size: frame width (pixels) the Jacobian was measured at.
     """
 
     method: Literal["ncc", "opencv"] = "ncc"
@@ -135,6 +142,8 @@ class TrackerConfig:
     template_pad: int = 2
     motion_weight: float = 0.1
     min_confidence: float = 0.5
+    action_jacobian: tuple[tuple[float, ...], tuple[float, ...]] | None = None
+    jacobian_size: int = 64
 
     def __post_init__(self) -> None:
         _check(
@@ -172,6 +181,23 @@ class TrackerConfig:
             "TrackerConfig.min_confidence",
             "in [-1, 1]",
             self.min_confidence,
+        )
+        if self.action_jacobian is not None:
+            rows = tuple(tuple(float(v) for v in row) for row in self.action_jacobian)
+            _check(
+                len(rows) == 2
+                and len(rows[0]) == len(rows[1]) >= 1
+                and all(math.isfinite(v) for row in rows for v in row),
+                "TrackerConfig.action_jacobian",
+                "two equal-length rows (du, dv) of finite numbers",
+                self.action_jacobian,
+            )
+            object.__setattr__(self, "action_jacobian", rows)
+        _check(
+            8 <= self.jacobian_size <= 4096,
+            "TrackerConfig.jacobian_size",
+            "in [8, 4096]",
+            self.jacobian_size,
         )
 
 

@@ -263,7 +263,7 @@ class VLMPCPlanner:
         clock.start()
         tracked: TrackResult | None = None
         if boxes is not None:
-            tracked = self.tracker.track(obs.image, boxes, videos)
+            tracked = self.tracker.track(obs.image, boxes, videos, samples)
         clock.stop("tracking")
 
         # C_P (eq. 8), C_VLM (eq. 12), C = w_D·Ĉ_P + (1 − w_D)·Ĉ_VLM (eq. 15).

@@ -4,8 +4,12 @@ All N videos start from the same real frame O_t and the same boxes, so each box 
 cut from O_t (resized to the predicted frames' size), and each step searches N local windows at
 once: normalised cross-correlation (NCC) as a batched ``conv2d`` over the windows, a motion prior
 (score = NCC − λ·(d / r)², d the displacement from the previous position, r the search radius),
-a parabolic sub-pixel peak, and the NCC peak as confidence. A box whose peak is below
-``min_confidence`` (blurred away, occluded) is *lost* at that step and keeps its previous position.
+a parabolic sub-pixel peak, and the NCC peak as confidence. With an action Jacobian configured,
+the end effector's (first box's) window and prior are centred on its previous position plus
+J·a of each candidate's own action (its expected image motion): on RoboDesk the thin end-effector
+box slides along the arm and a template search alone barely beats a box that never moves. A box
+whose peak is below ``min_confidence`` (blurred away, occluded) is *lost* at that step and keeps
+its expected position.
 The template is never updated, so blur in later predicted frames cannot make it drift.
 
 Box order (the convention the knowledge cost relies on): end effector, sub-goal, then the
@@ -63,13 +67,19 @@ class Tracker(Protocol):
         image: O_t, uint8 (H0, W0, 3), the frame the boxes were measured on.
         boxes: K boxes, xyxy in pixels of ``image``.
         videos: V_t, (N, T, 3, H, W) float in [0, 1].
+        actions: optional S_t, (N, T, A), the actions that produced each predicted frame (a
+            tracker may use them as a motion prior; others ignore them).
 
     Returns:
         a TrackResult in pixels of the predicted frames.
     """
 
     def track(
-        self, image: np.ndarray, boxes: Sequence[Box], videos: torch.Tensor
+        self,
+        image: np.ndarray,
+        boxes: Sequence[Box],
+        videos: torch.Tensor,
+        actions: np.ndarray | None = None,
     ) -> TrackResult: ...
 
 
@@ -128,9 +138,16 @@ class NCCTracker:
     def __init__(self, config: TrackerConfig | None = None) -> None:
         self.config = config or TrackerConfig()
 
-    def track(self, image: np.ndarray, boxes: Sequence[Box], videos: torch.Tensor) -> TrackResult:
+    def track(
+        self,
+        image: np.ndarray,
+        boxes: Sequence[Box],
+        videos: torch.Tensor,
+        actions: np.ndarray | None = None,
+    ) -> TrackResult:
         n, t, h, w = _check_videos(videos)
         k = len(boxes)
+        ee_shift = self._action_shifts(actions, n, t, w)
         if k == 0:
             empty = np.zeros((n, t, 0))
             return TrackResult(np.zeros((n, t, 0, 4)), empty, empty.astype(bool), (h, w))
@@ -149,10 +166,27 @@ class NCCTracker:
             confidence = np.zeros((n, t, k))
             lost = np.zeros((n, t, k), dtype=bool)
             for j, box in enumerate(scaled):
-                c, conf, lo = self._track_one(first, box, half[j], frames, pad, (h, w))
+                shift = ee_shift if j == 0 else None
+                c, conf, lo = self._track_one(first, box, half[j], frames, pad, (h, w), shift)
                 centers[:, :, j], confidence[:, :, j], lost[:, :, j] = c, conf, lo
         sizes = np.array([[b.width, b.height] for b in scaled])
         return TrackResult(_output_boxes(centers, sizes, h, w), confidence, lost, (h, w))
+
+    def _action_shifts(
+        self, actions: np.ndarray | None, n: int, t: int, width: int
+    ) -> np.ndarray | None:
+        """Expected per-step image motion J·a of the end effector, (N, T, 2) pixels, or None."""
+        jac = self.config.action_jacobian
+        if jac is None or actions is None:
+            return None
+        acts = np.asarray(actions, dtype=np.float64)
+        if acts.ndim != 3 or acts.shape[:2] != (n, t):
+            raise ValueError(f"actions must be (N, T, A) = ({n}, {t}, A), got {acts.shape}")
+        j = np.zeros((2, acts.shape[2]))
+        cols = min(len(jac[0]), acts.shape[2])
+        j[:, :cols] = np.asarray(jac, dtype=np.float64)[:, :cols]
+        shifts = acts @ j.T * (width / self.config.jacobian_size)  # (N, T, 2)
+        return np.nan_to_num(shifts, nan=0.0, posinf=0.0, neginf=0.0)
 
     def _half_sizes(self, box: Box) -> tuple[int, int]:
         """Template half-sizes (x, y) in pixels, context margin included."""
@@ -167,10 +201,12 @@ class NCCTracker:
         frames: torch.Tensor,
         pad: int,
         size: tuple[int, int],
+        shift: np.ndarray | None = None,
     ) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
         """One box through all videos: centres (N, T, 2), confidence (N, T), lost (N, T).
 
-        ``first`` (3, Hp, Wp) and ``frames`` (N, T, 3, Hp, Wp) are padded by ``pad`` pixels.
+        ``first`` (3, Hp, Wp) and ``frames`` (N, T, 3, Hp, Wp) are padded by ``pad`` pixels;
+        ``shift`` (N, T, 2) moves each step's expected position (the action prior).
         """
         cfg = self.config
         n, t = frames.shape[:2]
@@ -198,6 +234,8 @@ class NCCTracker:
         conf_out = np.zeros((n, t))
         lost_out = np.zeros((n, t), dtype=bool)
         for step in range(t):
+            if shift is not None:
+                pos = pos + shift[:, step]
             ip = np.clip(np.rint(pos), 0, [w - 1, h - 1]).astype(np.int64)  # (N, 2)
             ipt = torch.from_numpy(ip).to(frames.device)
             iy = ipt[:, 1:2] + pad + iy_base[None]  # (N, Wh)
@@ -221,6 +259,7 @@ class NCCTracker:
             moved = ip + np.stack([bx.cpu().numpy() - r, by.cpu().numpy() - r], axis=1) + sub
             conf_np = conf.cpu().numpy().astype(np.float64)
             is_lost = ~(conf_np >= cfg.min_confidence)
+            # a lost box keeps its expected position (with the action prior: previous + J·a)
             pos = np.where(is_lost[:, None], pos, moved)
             centers[:, step] = pos + offset
             conf_out[:, step] = np.nan_to_num(conf_np, nan=0.0)
@@ -286,7 +325,14 @@ class OpenCVTracker:
             )
         self._factory = factory
 
-    def track(self, image: np.ndarray, boxes: Sequence[Box], videos: torch.Tensor) -> TrackResult:
+    def track(
+        self,
+        image: np.ndarray,
+        boxes: Sequence[Box],
+        videos: torch.Tensor,
+        actions: np.ndarray | None = None,
+    ) -> TrackResult:
+        """See `Tracker`; ``actions`` are ignored."""
         n, t, h, w = _check_videos(videos)
         k = len(boxes)
         scaled = _scaled_boxes(boxes, image, h, w)

@@ -12,6 +12,7 @@ from __future__ import annotations
 import argparse
 import importlib
 import importlib.util
+from dataclasses import replace
 
 
 def add_arguments(parser: argparse.ArgumentParser) -> None:
@@ -35,6 +36,12 @@ def add_arguments(parser: argparse.ArgumentParser) -> None:
     )
     trk.add_argument(
         "--template-pad", type=int, nargs="+", default=[2], help="template margins to compare"
+    )
+    trk.add_argument(
+        "--action-prior",
+        action="store_true",
+        help="also fit the end effector's image motion per action unit (J) on separate "
+        "calibration episodes and compare each setting with that action prior",
     )
     for other, module in (
         ("predictor", "vlmpc.commands.bench_predictor"),
@@ -102,7 +109,11 @@ def _run_env(args: argparse.Namespace) -> int:
 
 def _run_tracking(args: argparse.Namespace) -> int:
     from vlmpc.config import TrackerConfig
-    from vlmpc.evaluation.bench_tracking import record_episodes, tracking_error
+    from vlmpc.evaluation.bench_tracking import (
+        fit_action_jacobian,
+        record_episodes,
+        tracking_error,
+    )
     from vlmpc.prediction import DMVFNActPredictor
 
     predictor = (
@@ -117,17 +128,29 @@ def _run_tracking(args: argparse.Namespace) -> int:
         for p in args.template_pad
     ]
     recorded = record_episodes(predictor, args.episodes, args.horizon, args.seed)
+    if args.action_prior:
+        calib = record_episodes(predictor, args.episodes, args.horizon, args.seed + 1000)
+        jac, residual, displacement = fit_action_jacobian(calib)
+        u, v = (tuple(round(float(x), 3) for x in row) for row in jac)
+        rows = (u, v)
+        print(
+            f"fitted on {len(calib)} calibration episodes (seed {args.seed + 1000}): "
+            f"J (px per action unit per step) = {rows}; per-step residual {residual:.2f} px "
+            f"of {displacement:.2f} px motion"
+        )
+        configs += [replace(c, action_jacobian=rows) for c in configs]
     steps = "  ".join(f"{k + 1:>6}" for k in range(args.horizon))
     fmt = lambda v: "  ".join(f"{x:6.2f}" for x in v)  # noqa: E731
     print(f"end-effector centre error (px, 64×64 frames), {len(recorded)} episodes")
-    print(f"{'tracker':<28}{'video':<11}{steps}")
+    print(f"{'tracker':<34}{'video':<11}{steps}")
     static = None
     for cfg in configs:
         result = tracking_error(recorded, cfg)
         static = result.static
         name = f"ncc r={cfg.search_radius} λ={cfg.motion_weight:g} pad={cfg.template_pad}"
-        print(f"{name:<28}{'predicted':<11}{fmt(result.predicted)}")
-        print(f"{name:<28}{'true':<11}{fmt(result.true_video)}")
+        name += " +J·a" if cfg.action_jacobian is not None else ""
+        print(f"{name:<34}{'predicted':<11}{fmt(result.predicted)}")
+        print(f"{name:<34}{'true':<11}{fmt(result.true_video)}")
     if static is not None:
-        print(f"{'static box (true motion)':<28}{'-':<11}{fmt(static)}")
+        print(f"{'static box (true motion)':<34}{'-':<11}{fmt(static)}")
     return 0

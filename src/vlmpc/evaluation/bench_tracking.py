@@ -24,7 +24,13 @@ from vlmpc.prediction.predictor import Predictor
 from vlmpc.tracking import build_tracker
 from vlmpc.types import Box
 
-__all__ = ["RecordedEpisode", "TrackingError", "record_episodes", "tracking_error"]
+__all__ = [
+    "RecordedEpisode",
+    "TrackingError",
+    "fit_action_jacobian",
+    "record_episodes",
+    "tracking_error",
+]
 
 
 @dataclass
@@ -37,6 +43,7 @@ class RecordedEpisode:
         truth: per step, the true box after that action (None where not visible).
         true_video: (1, T, 3, H, W) float in [0, 1], the simulator's frames.
         predicted: (1, T, 3, H, W) float in [0, 1], the predictor's rollout of the same actions.
+        actions: (T, A) the executed actions.
     """
 
     image: np.ndarray
@@ -44,6 +51,7 @@ class RecordedEpisode:
     truth: list[Box | None]
     true_video: torch.Tensor
     predicted: torch.Tensor
+    actions: np.ndarray
 
 
 @dataclass
@@ -96,7 +104,11 @@ def record_episodes(
         env.close()
         context = np.stack([obs.image, obs.image])
         predicted = predictor.rollout(context, np.zeros((2, 5)), np.stack(actions)[None])
-        out.append(RecordedEpisode(obs.image, start, truth, _to_video(frames), predicted))
+        out.append(
+            RecordedEpisode(
+                obs.image, start, truth, _to_video(frames), predicted, np.stack(actions)
+            )
+        )
     return out
 
 
@@ -134,11 +146,37 @@ def tracking_error(
     true: list[list[float | None]] = []
     static: list[list[float | None]] = []
     for ep in recorded:
+        actions = ep.actions[None]  # (1, T, A)
         for video, errs in ((ep.predicted, pred), (ep.true_video, true)):
-            boxes = tracker.track(ep.image, [ep.start], video).boxes[0, :, 0]  # (T, 4)
+            boxes = tracker.track(ep.image, [ep.start], video, actions).boxes[0, :, 0]  # (T, 4)
             errs.append(_centre_errors(boxes, ep.truth))
         fixed = np.tile(ep.start.as_array(), (horizon, 1))
         static.append(_centre_errors(fixed, ep.truth))
     return TrackingError(
         _mean(pred, horizon), _mean(true, horizon), _mean(static, horizon), len(recorded)
     )
+
+
+def fit_action_jacobian(
+    recorded: list[RecordedEpisode], axes: tuple[int, ...] = (0, 1, 2)
+) -> tuple[np.ndarray, float, float]:
+    """Least-squares image motion of the end effector per action unit: Δcentre ≈ J·a[axes].
+
+    Uses every consecutive pair of visible true boxes. Returns J (2, len(axes)) in pixels per
+    action unit per env step, the RMS residual and the RMS displacement (pixels).
+    """
+    rows, targets = [], []
+    for ep in recorded:
+        prev: Box | None = ep.start
+        for k, box in enumerate(ep.truth):
+            if box is not None and prev is not None:
+                rows.append(ep.actions[k, list(axes)])
+                targets.append(np.subtract(box.center, prev.center))
+            prev = box
+    if len(rows) < len(axes):
+        raise ValueError(f"need at least {len(axes)} visible steps to fit, got {len(rows)}")
+    a, d = np.asarray(rows, dtype=np.float64), np.asarray(targets, dtype=np.float64)
+    sol, *_ = np.linalg.lstsq(a, d, rcond=None)  # (len(axes), 2)
+    residual = d - a @ sol
+    rms = lambda x: float(np.sqrt(np.mean(np.sum(x * x, axis=1))))  # noqa: E731
+    return sol.T, rms(residual), rms(d)
