@@ -35,6 +35,7 @@ from typing import Literal
 __all__ = [
     "METHODS",
     "PRESETS",
+    "ROBODESK_TRACKER",
     "CostConfig",
     "PlannerConfig",
     "SamplingConfig",
@@ -199,6 +200,19 @@ class TrackerConfig:
             "in [8, 4096]",
             self.jacobian_size,
         )
+
+
+# RoboDesk's tracker: the VP² camera is fixed, so the end effector's image motion per env step is
+# close to linear in (dx, dy, dz). J fitted by `vlmpc bench tracking --action-prior` on 14
+# calibration episodes (seed 1000; per-step residual 1.34 px of 4.54 px motion); on 14 other
+# episodes it cut the end effector's error on predicted videos from 4.9/7.6/8.9/10.5 px to
+# 2.0/2.9/3.4/4.2 px at steps 1-4 (docs/results/planner.md).
+ROBODESK_TRACKER = TrackerConfig(
+    search_radius=3,
+    motion_weight=0.5,
+    action_jacobian=((3.989, -0.135, -0.301), (0.168, -5.194, -1.594)),
+    jacobian_size=64,
+)
 
 
 @dataclass(frozen=True)

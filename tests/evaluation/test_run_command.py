@@ -71,3 +71,19 @@ def test_run_robodesk_simulator_tiny(tmp_path: Path, goals_dir: Path) -> None:
     plan = summary["records"][1]["plan"]
     assert plan["w_pixel"] == 0.0 and plan["box_names"][0] == "end_effector"
     assert plan["tracked_boxes"] is not None
+
+
+def test_robodesk_episodes_track_with_the_calibrated_action_prior(goals_dir: Path) -> None:
+    from vlmpc.config import ROBODESK_TRACKER
+    from vlmpc.evaluation.compose import EpisodeConfig, build_episode
+
+    ep = build_episode(
+        EpisodeConfig(task="push_green", goals_dir=str(goals_dir), predictor="simulator")
+    )
+    try:
+        assert ep.planner.tracker.config == ROBODESK_TRACKER  # type: ignore[attr-defined]
+        assert ROBODESK_TRACKER.action_jacobian is not None
+    finally:
+        ep.env.close()
+    toy = build_episode(EpisodeConfig(env="toy", task="avoid", max_steps=2))
+    assert toy.planner.tracker.config.action_jacobian is None  # type: ignore[attr-defined]

@@ -33,7 +33,7 @@ from typing import Any, Literal
 import numpy as np
 import torch
 
-from vlmpc.config import METHODS, PlannerConfig, SamplingConfig, preset
+from vlmpc.config import METHODS, ROBODESK_TRACKER, PlannerConfig, SamplingConfig, preset
 from vlmpc.envs.base import Env, StepOutcome
 from vlmpc.planner import Planner, build_planner
 from vlmpc.prediction.predictor import Predictor
@@ -601,6 +601,8 @@ def build_episode(
     pconf = planner_config(
         str(config.preset), config.method, config.num_samples, config.horizon, env.action_space.dim
     )
+    if config.env == "robodesk":
+        pconf = replace(pconf, tracker=ROBODESK_TRACKER)
     planner = build_planner(pconf, vlm, recorder, env.action_space)
     checkpoint = config.checkpoint or ("default" if config.predictor == "dmvfn" else None)
     if config.env == "toy":
