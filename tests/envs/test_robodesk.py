@@ -201,3 +201,11 @@ def test_appearance_options_change_the_image():
     assert np.abs(a.astype(int) - b).mean() > 5
     with pytest.raises(ValueError, match="table_rgb"):
         RoboDeskEnv("push_red", table_rgb=(2.0, 0, 0))
+
+
+def test_positions_publish_the_hand_pose(env):
+    pos = env.reset(seed=3).privileged["positions"]
+    axis = pos["end_effector"] - pos["hand_base"]
+    assert np.linalg.norm(axis) == pytest.approx(0.21, abs=1e-6)  # the site on the hand's axis
+    wide = pos["finger_left"] - pos["finger_right"]
+    assert np.linalg.norm(wide) > 0.02 and abs(wide @ axis) < 1e-6  # across the hand's axis

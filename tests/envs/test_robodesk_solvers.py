@@ -1,6 +1,8 @@
 import numpy as np
 import pytest
 
+import vlmpc  # noqa: F401  (sets MUJOCO_GL=egl before robodesk imports dm_control)
+
 pytest.importorskip("robodesk")
 
 from vlmpc.envs.robodesk import TASKS, RoboDeskEnv
@@ -8,8 +10,9 @@ from vlmpc.envs.robodesk_solvers import ScriptedSolver, button_waypoints
 from vlmpc.types import Observation
 
 # Tasks whose physics keeps the solver short of 90 % (see the solver module's docstrings):
-# the slide is pushed at only ≈ 3 cm a step, the drawer pull stops at the elbow's joint limit,
-# and the toppled upright block is pushed too slowly to reach the edge from far left.
+# the slide is pushed at only ≈ 3 cm a step, the drawer pull stops at the elbow's joint limit
+# (position-only IK never tips a forward-pointing hand down), and the toppled upright block is
+# pushed too slowly to reach the edge from far left (measured 0.70 at noise 0).
 SHORT = {"open_slide", "open_drawer", "upright_block_off_table"}
 
 
@@ -75,6 +78,14 @@ def test_solves_two_starts(task):
     assert [rollout(env, task, seed) for seed in (0, 1)] == [True, True]
 
 
+def test_upright_block_flat_wrist_pushes_the_lying_block():
+    """Seeds 2 and 27 failed before the wrist laid the hand flat (its corner hit the desk and
+    the fingertips passed over the toppled block)."""
+    env = RoboDeskEnv("upright_block_off_table")
+    env.render_enabled = False
+    assert [rollout(env, "upright_block_off_table", s) for s in (2, 27)] == [True, True]
+
+
 @pytest.mark.slow
 @pytest.mark.parametrize(
     "task",
@@ -103,3 +114,18 @@ def test_slide_approach_stays_in_front_of_the_bar():
     assert points[0].target[1] <= handle[1] - 0.05
     assert points[0].target[0] < handle[0] and points[1].target[0] < handle[0]
     assert points[-1].target[0] > handle[0] + 0.5
+
+
+def test_roll_wrist_turns_the_wide_axis_towards_level():
+    from vlmpc.envs.robodesk_solvers import roll_wrist
+
+    up = np.array([0.0, 0.0, 1.0])
+    hand = {"end_effector": np.array([0.0, 0.2, 0.0]), "hand_base": np.zeros(3)}  # axis a = +y
+    w = np.array([np.cos(0.5), 0.0, np.sin(0.5)])  # wide axis tilted 0.5 rad up
+    turn = roll_wrist({**hand, "finger_left": 0.02 * w, "finger_right": -0.02 * w}, up)
+    # A positive wrist action rolls the hand about +a: w turns at a × w.
+    w_after = w + 0.1 * turn * np.cross(np.array([0.0, 1.0, 0.0]), w)
+    assert turn != 0.0 and abs(w_after @ up) < abs(w @ up)
+    level = np.array([0.02, 0.0, 0.0])
+    assert roll_wrist({**hand, "finger_left": level, "finger_right": -level}, up) == 0.0
+    assert roll_wrist({"end_effector": np.zeros(3)}, up) == 0.0  # no hand points: no roll

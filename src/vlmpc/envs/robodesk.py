@@ -393,7 +393,11 @@ class RoboDeskEnv:
 
     # -- state ---------------------------------------------------------------------------
     def positions(self) -> dict[str, np.ndarray]:
-        """World positions (metres) of the entities; the end effector is its IK site."""
+        """World positions (metres) of the entities; the end effector is its IK site.
+
+        Also "hand_base" (the wrist link's origin) and "finger_left"/"finger_right" (the finger
+        pads): the scripted solvers read the hand's tilt and the gripper's roll from them.
+        """
         named = self.physics.named.data
         pos = {
             name: named.xpos[name].copy()
@@ -409,6 +413,13 @@ class RoboDeskEnv:
         pos["end_effector"] = named.site_xpos["end_effector"].copy()
         pos["slide_handle"] = named.site_xpos["slide_handle"].copy()
         pos["drawer_handle"] = named.geom_xpos["drawer_handle"].copy()
+        # The hand's pose as points: its base (the fingertip lies along base -> end_effector)
+        # and the two finger pads (their difference is the gripper's wide, finger-opening axis).
+        pos["hand_base"] = named.xpos["panda0_link7"].copy()
+        for side, sign in (("left", 1.0), ("right", -1.0)):
+            body = f"panda0_{side}finger"
+            pad = named.xmat[body].reshape(3, 3) @ np.array([0.0, sign * 0.014, 0.045])
+            pos[f"finger_{side}"] = named.xpos[body] + pad
         return pos
 
     def joints(self) -> dict[str, float]:

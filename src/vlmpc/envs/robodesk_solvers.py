@@ -14,6 +14,17 @@ something with friction (the slide, a block), because the arm's position servos 
 current pose by only 1 cm per action repeat against joint damping 100. The IK controls the
 fingertip position only: the hand keeps whatever tilt the random start gives it (mostly
 pointing forward and down), so hooks and pushes are chosen to work for any tilt.
+
+Upstream's action mapping (robodesk.py, checked): per action repeat the IK target is the *current*
+``end_effector`` site + 0.01·a[0:3] m (joints 1–6, position only, limits ignored by the IK and
+enforced by the joints), the wrist joint 7 is driven to its current angle + 0.059·a[3] rad (a roll
+about the hand's own axis: it never moves the site, which lies on that axis, nor the hand's tilt),
+and the fingers to the absolute opening (a[4] + 1)/2·0.04 m. The site sits between the finger
+pads, ≈ 5 cm short of the fingertips. The tilt is steered only by the path: measured over 30 cm
+moves, descending pitches the hand down (axis z from −0.3 to −0.99), moving towards the robot
+pitches it up, until joint 6 reaches its 2.11 rad limit. The wrist roll does matter for reaching
+low: the gripper is ≈ 20 cm wide across the fingers, and with that side tilted its bottom corner
+lands on the desk first (`roll_wrist` lays it flat).
 """
 
 from __future__ import annotations
@@ -26,6 +37,25 @@ from vlmpc.types import Observation
 
 STEP_M = 0.08  # metres the end effector moves per env step at |a| = 1
 DESK_RIGHT_X = 0.6  # right edge of the desk top
+
+
+def roll_wrist(pos: dict[str, np.ndarray], normal: np.ndarray, gain: float = 3.0) -> float:
+    """Wrist action that turns the gripper's wide axis perpendicular to ``normal`` (world).
+
+    The wrist joint rolls the hand about its own axis a (hand base → fingertip); the gripper's
+    wide axis w (finger to finger, ≈ 20 cm across the hand) turns at rate a × w, so the action
+    is proportional to −(w·n)·sign((a × w)·n). With n = z it lays the wide side flat, so a
+    tilted hand can get its fingertips low without its bottom corner hitting the desk first.
+    Returns 0 when the positions lack the hand's points (``hand_base``, ``finger_left/right``).
+    """
+    if not {"hand_base", "finger_left", "finger_right"} <= pos.keys():
+        return 0.0
+    a = np.asarray(pos["end_effector"]) - np.asarray(pos["hand_base"])
+    w = np.asarray(pos["finger_left"]) - np.asarray(pos["finger_right"])
+    a, w = a / np.linalg.norm(a), w / np.linalg.norm(w)
+    n = np.asarray(normal, dtype=np.float64)
+    turn = float(np.cross(a, w) @ n)
+    return float(np.clip(-gain * float(w @ n) * np.sign(turn), -1.0, 1.0))
 
 
 def _at(p: np.ndarray, dx: float = 0.0, dy: float = 0.0, dz: float = 0.0) -> np.ndarray:
@@ -85,6 +115,24 @@ def drawer_waypoints(pos: dict[str, np.ndarray]) -> list[Waypoint]:
     starts the arm flipped up to z ≈ 1.28 instead: position-only IK cannot fold the arm there.
     The drawer's inner front wall would need y ≈ 0.40 but is covered by the desk top until the
     drawer is open by ≳ 0.07, which the hook reaches only from the most-open starts.
+
+    Re-measured (seeds 0–7, noise 0) with the upstream mapping in mind: the obstacle is the
+    hand's tilt, which position-only IK never corrects. With the hand pointing forward the wrist
+    would have to sit ≈ 20 cm closer to the robot than the fingertip, inside the robot's base
+    column, so only a hand pointing down can pull the bar far enough. The only start that
+    reached y 0.33 in free space (seed 0 of 6, 11 routes tried: direct, via high, back-high,
+    mid, low-front, side, far forward, far up, far right, forward-low-then-back, a drag along the
+    desk edge) began with joint 6 at 1.26 and so with the hand pointing down; the other 5 all
+    stalled with joint 4 at −3.07 and joint 6 at 2.11. A descent from 30 cm above the gap
+    behind the bar tips the hand down (axis z −0.99) and the wrist can align the wide side with
+    the bar (`roll_wrist` about y), but the pull then stalls at y 0.35–0.47 again (joints 4 and 6
+    at their limits): best drawer joint −0.176 (seed 0), typical −0.05 to −0.09, 0 of 8 opened,
+    for hover heights 0.85/0.95 m, a forward detour of 0.15/0.2 m and grip heights 0.66–0.70 m.
+    From 4 of the 8 starts the arm cannot even descend from its start height (≈ 1.0–1.14 m, hand
+    pointing forward, elbow folded to its limit): every downward target lifts it instead.
+    Conclusion: within the VP² protocol (position-only IK at 1 cm per repeat, 15 steps) the
+    drawer opens past 0.2 only from the rare starts whose hand already points down; the hook
+    above is kept (it opens every start by ≈ 0.02–0.08).
     """
     h = pos["drawer_handle"]
     return [
@@ -105,6 +153,14 @@ def slide_waypoints(pos: dict[str, np.ndarray]) -> list[Waypoint]:
     (the arm's pushing force is ≈ 10 N per cm of servo lead, and the lead is 1 cm), so after
     ≥ 3 approach steps the 0.35–0.55 m it must travel fit only for starts opened ≳ 0.2.
     Measured (30 starts, noise 0): mean travel 0.24 m, best 0.19 → 0.55 (success needs > 0.55).
+    Bound: the push speed is set by the servo lead, not by the solver. The IK target is the
+    current site + 1 cm, the arm joints' kp/damping ratio (870/100) gives 8.2 cm a step in free
+    space, and the slide's 5 N friction takes ≈ 60 % of that lead (measured: joints 1 and 3 at
+    ≈ 6 N·m while pushing at 3.0–3.9 cm a step). A wrist-roll sweep cannot add to it over a long
+    push: the finger pushing round the hand's axis gains its radius (≈ 5 cm) once, then the bar
+    rides ahead of the sweep circle at the site's speed. Even with no approach at all, 14 steps
+    at ≤ 4 cm reach ≤ 0.56 m of the 0.35–0.55 m needed; with the ≥ 3 approach steps (the hand
+    starts 0.15–0.4 m from the bar) only starts opened ≳ 0.15 are within reach at all.
     """
     h = pos["slide_handle"]
     return [
@@ -130,18 +186,30 @@ def off_table_waypoints(pos: dict[str, np.ndarray], block: str) -> list[Waypoint
     11 cm to the right for one step; lying, it is pushed low like the flat block:
     1. (standing) Come in beside its left face at 0.90 m, near its top; 2. push right.
     1. (lying) Drop 16 cm left of its centre (clear of its end and of the hand); 2. push right.
+    Throughout, the wrist lays the gripper's wide side flat (`roll_wrist`): otherwise its bottom
+    corner rests on the desk with the site at 0.83–0.86 m, the fingertips pass over the lying
+    block (top at 0.806 m) and the push never touches it (rate 0.57 → 0.70 at noise 0).
+    Known limit: the rest is travel time. The hand starts up to 0.7 m left of the block's left
+    face and crosses it at ≤ 8.2 cm a step; the lying block then slides at ≈ 3–4 cm a step
+    (3.7 N of desk friction against the same 1 cm servo lead as the slide) and must travel up to
+    0.3 m more. Tried (30 starts, noise 0) and not better: with the flat wrist, a drop only 12 cm
+    left of the centre (0.63) or that and a lower standing push at 0.86 m, so the hand runs on
+    into the toppled block (0.70); without it, skipping the retreat when the hand is already left
+    of the toppled block (0.40–0.53: it lands on the block) or pushing the lying block at 0.78 m
+    (0.47).
     """
     k = pos[block]
     far = DESK_RIGHT_X + 0.3
-    if block == "upright_block" and k[2] > UPRIGHT_STANDING_Z:
-        return [
-            Waypoint(np.array([k[0] - 0.053, k[1], 0.90]), tol=0.03),
-            Waypoint(np.array([far, k[1], 0.90]), tol=0.005),
-        ]
     if block == "upright_block":
+        flat = roll_wrist(pos, np.array([0.0, 0.0, 1.0]))
+        if k[2] > UPRIGHT_STANDING_Z:
+            return [
+                Waypoint(np.array([k[0] - 0.053, k[1], 0.90]), tol=0.03, wrist=flat),
+                Waypoint(np.array([far, k[1], 0.90]), tol=0.005, wrist=flat),
+            ]
         return [
-            Waypoint(np.array([k[0] - 0.16, k[1], 0.80]), tol=0.02, max_steps=2),
-            Waypoint(np.array([far, k[1], 0.80]), tol=0.005),
+            Waypoint(np.array([k[0] - 0.16, k[1], 0.80]), tol=0.02, max_steps=2, wrist=flat),
+            Waypoint(np.array([far, k[1], 0.80]), tol=0.005, wrist=flat),
         ]
     left = k[0] - 0.08 - 0.03
     return [
