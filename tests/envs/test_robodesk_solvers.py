@@ -12,7 +12,7 @@ from vlmpc.types import Observation
 # Tasks whose physics keeps the solver short of 90 % (see the solver module's docstrings):
 # the slide is pushed at only ≈ 3 cm a step, the drawer pull stops at the elbow's joint limit
 # (position-only IK never tips a forward-pointing hand down), and the toppled upright block is
-# pushed too slowly to reach the edge from far left (measured 0.70 at noise 0).
+# pushed too slowly to reach the edge from far left (measured 0.83 at noise 0).
 SHORT = {"open_slide", "open_drawer", "upright_block_off_table"}
 
 

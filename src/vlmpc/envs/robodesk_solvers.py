@@ -186,27 +186,30 @@ def off_table_waypoints(pos: dict[str, np.ndarray], block: str) -> list[Waypoint
     11 cm to the right for one step; lying, it is pushed low like the flat block:
     1. (standing) Come in beside its left face at 0.90 m, near its top; 2. push right.
     1. (lying) Drop 16 cm left of its centre (clear of its end and of the hand); 2. push right.
-    Throughout, the wrist lays the gripper's wide side flat (`roll_wrist`): otherwise its bottom
-    corner rests on the desk with the site at 0.83–0.86 m, the fingertips pass over the lying
-    block (top at 0.806 m) and the push never touches it (rate 0.57 → 0.70 at noise 0).
+    Once the block lies, the wrist lays the gripper's wide side flat (`roll_wrist`): otherwise
+    its bottom corner rests on the desk with the site at 0.83–0.86 m, the fingertips pass over
+    the lying block (top at 0.806 m) and the push never touches it (rate 0.57 → 0.83 at noise
+    0). Not while it stands: laid flat, the ≈ 20 cm wide hand spans the block's x on the way in
+    from the front and knocks it backwards (0.77 with the roll throughout).
     Known limit: the rest is travel time. The hand starts up to 0.7 m left of the block's left
     face and crosses it at ≤ 8.2 cm a step; the lying block then slides at ≈ 3–4 cm a step
     (3.7 N of desk friction against the same 1 cm servo lead as the slide) and must travel up to
-    0.3 m more. Tried (30 starts, noise 0) and not better: with the flat wrist, a drop only 12 cm
-    left of the centre (0.63) or that and a lower standing push at 0.86 m, so the hand runs on
-    into the toppled block (0.70); without it, skipping the retreat when the hand is already left
+    0.3 m more. Tried (30 starts, noise 0) and not better: with the flat wrist throughout, a drop
+    only 12 cm left of the centre (0.63) or that and a lower standing push at 0.86 m, so the hand
+    runs on into the toppled block (0.70); the wide side turned across x while standing, flat
+    once it lies (0.80); without the roll, skipping the retreat when the hand is already left
     of the toppled block (0.40–0.53: it lands on the block) or pushing the lying block at 0.78 m
     (0.47).
     """
     k = pos[block]
     far = DESK_RIGHT_X + 0.3
     if block == "upright_block":
-        flat = roll_wrist(pos, np.array([0.0, 0.0, 1.0]))
         if k[2] > UPRIGHT_STANDING_Z:
             return [
-                Waypoint(np.array([k[0] - 0.053, k[1], 0.90]), tol=0.03, wrist=flat),
-                Waypoint(np.array([far, k[1], 0.90]), tol=0.005, wrist=flat),
+                Waypoint(np.array([k[0] - 0.053, k[1], 0.90]), tol=0.03),
+                Waypoint(np.array([far, k[1], 0.90]), tol=0.005),
             ]
+        flat = roll_wrist(pos, np.array([0.0, 0.0, 1.0]))
         return [
             Waypoint(np.array([k[0] - 0.16, k[1], 0.80]), tol=0.02, max_steps=2, wrist=flat),
             Waypoint(np.array([far, k[1], 0.80]), tol=0.005, wrist=flat),
