@@ -140,23 +140,7 @@ def collect_episode(env_for: Callable[[str], object], cfg: CollectConfig, index:
         policy_name = "random_ar1"
         random_policy = RandomAR1Policy(rng, sigma=float(rng.uniform(0.4, 1.0)))
         act = lambda o: random_policy.act(o.privileged["positions"])  # noqa: E731
-    frames, actions, states = [obs.image], [], [obs.state]
-    for _ in range(cfg.length):
-        action = act(obs)
-        out = env.step(action)  # type: ignore[attr-defined]
-        obs = out.observation
-        actions.append(out.info["action"])
-        frames.append(obs.image)
-        states.append(obs.state)
-    return Episode(
-        frames=np.stack(frames),
-        actions=np.stack(actions).astype(np.float32),
-        states=np.stack(states),
-        task=task,
-        seed=index,
-        policy=policy_name,
-        action_names=("dx", "dy", "dz", "wrist", "grip"),
-    )
+    return _record(env, obs, act, cfg.length, (task, index, policy_name))
 
 
 def _collect_board_episode(
@@ -185,21 +169,34 @@ def _collect_board_episode(
         def act(o: Observation) -> np.ndarray:
             return walker.act(o.privileged["positions"])
 
+    return _record(env, obs, act, cfg.length, (task, index, policy_name), ACTION_SPACE.names)
+
+
+def _record(
+    env: object,
+    obs: Observation,
+    act: Callable[[Observation], np.ndarray],
+    length: int,
+    meta: tuple[str, int, str],
+    action_names: tuple[str, ...] = ("dx", "dy", "dz", "wrist", "grip"),
+) -> Episode:
+    """Steps ``env`` from ``obs`` with ``act`` for ``length`` steps; meta = (task, seed, policy)."""
     frames, actions, states = [obs.image], [], [obs.state]
-    for _ in range(cfg.length):
+    for _ in range(length):
         out = env.step(act(obs))  # type: ignore[attr-defined]
         obs = out.observation
         actions.append(out.info["action"])
         frames.append(obs.image)
         states.append(obs.state)
+    task, seed, policy = meta
     return Episode(
         frames=np.stack(frames),
         actions=np.stack(actions).astype(np.float32),
         states=np.stack(states),
         task=task,
-        seed=index,
-        policy=policy_name,
-        action_names=ACTION_SPACE.names,
+        seed=seed,
+        policy=policy,
+        action_names=tuple(action_names),
     )
 
 
