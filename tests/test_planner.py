@@ -2,7 +2,7 @@
 
 from __future__ import annotations
 
-from dataclasses import dataclass, field
+from dataclasses import dataclass, field, replace
 
 import numpy as np
 import pytest
@@ -55,6 +55,23 @@ def test_full_step_result_and_mu_sub_from_the_best_sequence() -> None:
         res.knowledge_cost,
         res.cost_terms["attraction"] + res.cost_terms["repulsion"] + res.cost_terms["lost"],
     )
+
+
+def test_a_fixed_subgoal_is_not_tracked() -> None:
+    class PlaceVLM(ToyOracleVLM):
+        def localize(self, obs: Observation, task: Task) -> Localization:
+            loc = super().localize(obs, task)
+            return replace(loc, subgoal=Box(1, 1, 5, 5), subgoal_fixed=True)
+
+    env = ToyPointEnv(with_obstacle=True)
+    obs = env.reset(seed=0)
+    cfg = PlannerConfig(method="vlmpc", sampling=SAMPLING)
+    planner = build_planner(cfg, PlaceVLM(w_pixel=0.5), ToyPredictor(env), env.action_space)
+    res, _ = _plan(planner, obs, env.goal_task())
+    np.testing.assert_allclose(
+        res.tracked_boxes[:, :, 1], np.broadcast_to([1, 1, 5, 5], (12, 3, 4))
+    )
+    assert np.ptp(res.tracked_boxes[:, :, 0, 0]) > 0  # the end effector is still tracked
 
 
 def test_best_is_not_sample_zero() -> None:

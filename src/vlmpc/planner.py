@@ -37,7 +37,13 @@ from vlmpc.config import PlannerConfig
 from vlmpc.cost import HierarchicalCost, KnowledgeTerms, squared_pixel_cost
 from vlmpc.prediction.predictor import Predictor
 from vlmpc.sampling import GaussianSampler, mean_pool_remaining
-from vlmpc.tracking import Tracker, TrackResult, build_tracker, localization_boxes
+from vlmpc.tracking import (
+    Tracker,
+    TrackResult,
+    build_tracker,
+    hold_box,
+    localization_boxes,
+)
 from vlmpc.types import ActionSpace, Box, Observation, PlanResult, Task, check_image
 from vlmpc.vlm.base import VLM
 
@@ -233,12 +239,14 @@ class VLMPCPlanner:
         w_pixel = self._weight(obs, task, notes, fallbacks)
         boxes: list[Box] | None = None
         names: tuple[str, ...] = ()
+        subgoal_fixed = False
         if w_pixel < 1.0:
             loc = self.vlm.localize(obs, task)
             if loc.fallback:
                 fallbacks.append(f"localize: {loc.fallback}")
             try:
                 boxes, names = localization_boxes(loc)
+                subgoal_fixed = loc.subgoal_fixed
             except ValueError as err:
                 if task.goal_image is not None:
                     w_pixel = 1.0
@@ -264,6 +272,8 @@ class VLMPCPlanner:
         tracked: TrackResult | None = None
         if boxes is not None:
             tracked = self.tracker.track(obs.image, boxes, videos, samples)
+            if subgoal_fixed:
+                tracked = hold_box(tracked, 1, boxes[1], obs.image)
         clock.stop("tracking")
 
         # C_P (eq. 8), C_VLM (eq. 12), C = w_D·Ĉ_P + (1 − w_D)·Ĉ_VLM (eq. 15).

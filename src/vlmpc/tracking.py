@@ -38,6 +38,7 @@ __all__ = [
     "TrackResult",
     "Tracker",
     "build_tracker",
+    "hold_box",
     "localization_boxes",
 ]
 
@@ -81,6 +82,21 @@ class Tracker(Protocol):
         videos: torch.Tensor,
         actions: np.ndarray | None = None,
     ) -> TrackResult: ...
+
+
+def hold_box(result: TrackResult, k: int, box: Box, image: np.ndarray) -> TrackResult:
+    """``result`` with object ``k`` held at ``box`` (pixels of ``image``) in every frame.
+
+    For a sub-goal that is a place, not an object: nothing in the predictions moves it.
+    """
+    h, w = result.frame_size
+    boxes = result.boxes.copy()
+    confidence = result.confidence.copy()
+    lost = result.lost.copy()
+    boxes[:, :, k] = _scaled_boxes([box], image, h, w)[0].as_array()
+    confidence[:, :, k] = 1.0
+    lost[:, :, k] = False
+    return TrackResult(boxes, confidence, lost, result.frame_size)
 
 
 def localization_boxes(loc: Localization) -> tuple[list[Box], tuple[str, ...]]:

@@ -106,6 +106,39 @@ def test_guide_anchors_follow_the_solver_waypoints(env):
         env.render_enabled = True
 
 
+def test_projection_lands_in_the_segmented_boxes(env):
+    obs = env.reset(seed=5)
+    boxes, pos = obs.privileged["boxes"], obs.privileged["positions"]
+    names = ("end_effector", "red_button", "green_button", "flat_block")
+    uv = env.project(np.stack([pos[n] for n in names]))
+    assert uv.shape == (4, 2)
+    for (x, y), n in zip(uv, names, strict=True):
+        b = boxes[n]
+        assert b.x1 - 1 <= x <= b.x2 + 1 and b.y1 - 1 <= y <= b.y2 + 1, (n, x, y, b)
+    # world +x is image right, +y image up
+    right, up = env.project(
+        np.stack([pos["red_button"] + [0.1, 0, 0], pos["red_button"] + [0, 0.1, 0]])
+    )
+    assert right[0] > uv[1, 0] and up[1] < uv[1, 1]
+    # a push task's sub-goal is its button, an object: no waypoint box is asked for
+    assert obs.privileged["subgoal_object"] == "red_button"
+    assert obs.privileged["subgoal_fixed"] is False
+
+
+def test_waypoint_subgoal_box_for_tasks_that_move_an_entity():
+    with RoboDeskEnv("flat_block_off_table", boxes=True) as e:
+        obs = e.reset(seed=4)
+        priv = obs.privileged
+        assert priv["subgoal_object"] == "subgoal_next" and priv["subgoal_fixed"] is True
+        box = priv["boxes"]["subgoal_next"]
+        assert box.width == pytest.approx(8.0) and box.height == pytest.approx(8.0)
+        x, y = e.project(priv["positions"]["subgoal_next"][None])[0]
+        assert box.x1 <= x <= box.x2 and box.y1 <= y <= box.y2  # first waypoint: in view
+        assert "flat_block" not in priv["interference"]  # the pushed block is never repelled
+        far = e.waypoint_box(np.array([5.0, priv["positions"]["flat_block"][1], 0.8]))
+        assert far is not None and far.x2 == pytest.approx(64.0)  # beyond the edge: on the border
+
+
 PLANTED = {
     "push_red": ("red_light", -0.01, 0.0),
     "push_green": ("green_light", -0.01, 0.0),

@@ -83,6 +83,23 @@ def test_guide_localize_boxes_the_published_object_and_interference() -> None:
         LANG,
     )
     assert off.subgoal == BOXES["flat_block"] and "flat_block" not in off.interference_names
+    assert not loc.subgoal_fixed and not off.subgoal_fixed  # no "subgoal_fixed": objects
+
+
+def test_guide_localize_a_place_subgoal_is_fixed() -> None:
+    place = Box(60, 40, 64, 48)
+    obs = desk_obs(
+        [0, 0.5, 1],
+        [0.9, 0.5, 0.8],
+        task="flat_block_off_table",
+        subgoal_object="subgoal_next",
+        subgoal_fixed=True,
+        boxes={**BOXES, "subgoal_next": place},
+        interference=("upright_block", "ball"),
+    )
+    loc = OracleVLM().localize(obs, LANG)
+    assert loc.subgoal == place and loc.subgoal_name == "subgoal_next" and loc.subgoal_fixed
+    assert loc.interference_names == ("ball",)
 
 
 def test_board_guide_reads_its_block_and_leaves_it_out_of_interference() -> None:

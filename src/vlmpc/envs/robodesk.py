@@ -16,7 +16,9 @@ Guide anchors (privileged, for the oracle VLM): the env runs the task's `Scripte
 (noise 0) alongside, advanced once per new env step on the observed positions, and publishes its
 current waypoint: ``positions["subgoal_next"]`` (fingertip target, world metres),
 "subgoal_grip" (0 open / 1 closed), "subgoal_wrist" (the waypoint's wrist action),
-"subgoal_object" (the entity whose box is the sub-goal), "interference" (entities to avoid) and
+"subgoal_object" (the entity whose box is the sub-goal: the button of a push task, else
+"subgoal_next", the waypoint's own box that `observe` adds to "boxes"), "subgoal_fixed" (True for
+a waypoint: a place, which the tracker must not follow), "interference" (entities to avoid) and
 "success". The oracle follows them without knowing any RoboDesk geometry. The guide's waypoint
 tolerances are widened to `GUIDE_REACH_M`: sign actions move the fingertip in ≈ 8 cm steps, so a
 sign-driven effector stops up to half a step per axis from a target and would never meet the
@@ -96,6 +98,17 @@ def _subgoal_object(task: str) -> str:
     return task.removesuffix("_off_table")
 
 
+# The sub-goal s_t of φ_C is the task's entity where the task is to touch it (the buttons), and
+# the solver's next waypoint where the entity must be moved (a place beside it, then past it):
+# boxing the block itself drew the end effector onto the block, against φ_s's detour around it.
+WAYPOINT_ENTITY = "subgoal_next"
+WAYPOINT_BOX = 0.125  # side of the waypoint's box, a fraction of the image side (8 px at 64)
+
+
+def _subgoal_is_place(task: str) -> bool:
+    return not task.startswith("push_")
+
+
 # Distance (m) at which the guide counts a waypoint as reached: ≈ the residual of a sign
 # controller with ±4 cm dead zones (measured: 0.02 stalls the pushes, 0.07 skips block drops).
 GUIDE_REACH_M = 0.05
@@ -133,9 +146,11 @@ class _Guide:
                 "subgoal_grip": 1 if action[4] < 0 else 0,
                 "subgoal_wrist": float(wp.wrist),
             }
+        place = _subgoal_is_place(self.solver.task)
         return {
             **self.anchors,
-            "subgoal_object": self.object,
+            "subgoal_object": WAYPOINT_ENTITY if place else self.object,
+            "subgoal_fixed": place,
             "interference": self.interference,
         }
 
@@ -391,6 +406,37 @@ class RoboDeskEnv:
             out[entity] = box.clip(self.image_size, self.image_size)
         return out
 
+    def project(self, points: np.ndarray) -> np.ndarray:
+        """Pixels (K, 2) as (x, y) in the observation image of world points (K, 3) in metres.
+
+        The VP² camera's pinhole matrix, then the crop and resize of `_render_frame`; points
+        behind the camera come out as NaN.
+        """
+        pts = np.asarray(points, dtype=np.float64).reshape(-1, 3)
+        if self._seg_camera is None:
+            self._seg_camera = self._make_camera(self.box_resolution)
+        uvw = np.hstack([pts, np.ones((len(pts), 1))]) @ self._seg_camera.matrix.T
+        with np.errstate(divide="ignore", invalid="ignore"):
+            uv = uvw[:, :2] / uvw[:, 2:3]
+        uv[uvw[:, 2] >= 0] = np.nan  # dm_control's matrix gives w < 0 in front of the camera
+        x0, y0, x1, y1 = self._crop(self.box_resolution)
+        scale = np.array([self.image_size / (x1 - x0), self.image_size / (y1 - y0)])
+        return (uv - np.array([x0, y0])) * scale
+
+    def waypoint_box(self, point: np.ndarray) -> Box | None:
+        """A square of side `WAYPOINT_BOX` × image size around ``point`` (world metres).
+
+        A point beyond the image is moved onto its border, so that the box still says in which
+        direction the place lies (the push targets of the off-table tasks lie past the desk's
+        edge, outside the view); None if the point is behind the camera.
+        """
+        uv = self.project(np.asarray(point).reshape(1, 3))[0]
+        if not np.isfinite(uv).all():
+            return None
+        half = 0.5 * WAYPOINT_BOX * self.image_size
+        cx, cy = np.clip(uv, half, self.image_size - half)
+        return Box(cx - half, cy - half, cx + half, cy + half)
+
     # -- state ---------------------------------------------------------------------------
     def positions(self) -> dict[str, np.ndarray]:
         """World positions (metres) of the entities; the end effector is its IK site.
@@ -508,6 +554,9 @@ class RoboDeskEnv:
         }
         if self.with_boxes and self.render_enabled:
             privileged["boxes"] = self.boxes()
+            place = self.waypoint_box(privileged["positions"]["subgoal_next"])
+            if place is not None:
+                privileged["boxes"][WAYPOINT_ENTITY] = place
         t2 = time.perf_counter()
         self.last_step_timing.update(render=t1 - t0, boxes=t2 - t1)
         return Observation(

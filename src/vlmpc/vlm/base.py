@@ -38,6 +38,8 @@ class Localization:
         subgoal: s_t (the next object to interact with), or None.
         interference: I_t, every object to avoid (may be empty).
         subgoal_name / interference_names: what the boxes are.
+        subgoal_fixed: s_t is a place rather than an object: it stays where it is in every
+            predicted frame instead of being tracked.
     """
 
     end_effector: Box | None
@@ -47,6 +49,7 @@ class Localization:
     interference_names: tuple[str, ...] = ()
     fallback: str | None = None
     privileged: bool = False
+    subgoal_fixed: bool = False
 
 
 @dataclass(frozen=True)

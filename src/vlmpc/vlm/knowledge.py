@@ -100,6 +100,7 @@ class Guide:
         object_key: privileged key holding the name of the entity boxed as s_t.
         grip_key: privileged key of the gripper state to hold (0 open, 1 closed); missing: open.
         wrist_key: privileged key of the solver's wrist action; missing: no rotation.
+        fixed_key: privileged key saying the sub-goal entity is a place (not tracked).
         interference_key: privileged key of the entity names boxed as I_t.
         interference: names used when the world has no ``interference_key`` (the sub-goal's
             own entity is always left out).
@@ -112,6 +113,7 @@ class Guide:
     object_key: str = "subgoal_object"
     grip_key: str = "subgoal_grip"
     wrist_key: str = "subgoal_wrist"
+    fixed_key: str = "subgoal_fixed"
     interference_key: str = "interference"
     interference: tuple[str, ...] = ()
 

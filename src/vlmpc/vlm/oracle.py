@@ -13,8 +13,9 @@ solver's current waypoint):
   axis of the ActionSpace is world axis k), 0 inside the dead zone (below); the first rotation
   axis gets the sign of the published wrist action; gripper from the published grip; ``done``
   = the world's "success".
-- φ_C: the end effector's box, the box of the published sub-goal entity, the interference
-  entities' boxes without the sub-goal's own (an occluded entity is simply missing).
+- φ_C: the end effector's box, the box of the published sub-goal entity (a place, held fixed
+  in the predictions, when the world's "subgoal_fixed" is True), the interference entities'
+  boxes without the sub-goal's own (an occluded entity is simply missing).
 - φ_D: 0 without a goal image; with one, 1 for a single-stage task, else 0.5.
 
 For a `TaskKnowledge` entry (a hand-written table), φ_s heads for the current waypoint, rotation
@@ -218,10 +219,12 @@ class OracleVLM:
         self.stats.calls += 1
         p, k = self._lookup(obs, task)
         names: tuple[str, ...]
+        fixed = False
         if isinstance(k, Guide):
             entity = self._guide_object(obs, k)
             published = obs.privileged.get(k.interference_key)
             names = tuple(published) if published is not None else k.interference
+            fixed = obs.privileged.get(k.fixed_key) is True
         else:
             entity = self._target(p, k, self._positions(obs))[0].entity
             names = k.interference
@@ -235,6 +238,7 @@ class OracleVLM:
             interference=tuple(b for _, b in found),
             subgoal_name=entity or "",
             interference_names=tuple(n for n, _ in found),
+            subgoal_fixed=fixed,
             privileged=True,
         )
 
