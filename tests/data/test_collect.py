@@ -63,3 +63,18 @@ def test_sigterm_stops_the_workers(tmp_path):
     assert 1 <= count < 40
     time.sleep(4)  # orphaned workers would keep writing
     assert len(list((out / "episodes").glob("ep-*.npz"))) == count
+
+
+def test_progress_lines_for_logs_without_a_terminal(capsys):
+    from vlmpc.data.collect import _ProgressLog
+
+    log = _ProgressLog(total=3, every_s=0.0)
+    log.episode(21)
+    log.episode(42)
+    log.finish(42)
+    lines = capsys.readouterr().err.strip().splitlines()
+    assert len(lines) == 3 and lines[-1].startswith("collected 2/3 episodes (42 frames) in ")
+    silent = _ProgressLog(total=3, every_s=None)
+    silent.episode(21)
+    silent.finish(21)
+    assert capsys.readouterr().err == ""

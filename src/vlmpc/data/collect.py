@@ -26,6 +26,8 @@ from __future__ import annotations
 import multiprocessing as mp
 import os
 import signal
+import sys
+import time
 from collections.abc import Callable
 from dataclasses import dataclass
 from typing import Any
@@ -275,7 +277,10 @@ def collect(root: str, cfg: CollectConfig, workers: int = 1, progress: bool = Tr
     try:
         for p in procs:
             p.start()
-        with Progress(disable=not progress) as bar:
+        # Without a terminal (a background job's log) the bar draws nothing: log lines instead.
+        lines = progress and not sys.stderr.isatty()
+        log = _ProgressLog(todo, LOG_EVERY_S if lines else None)
+        with Progress(disable=not progress or lines) as bar:
             job = bar.add_task("collecting episodes", total=todo)
             while running:
                 item = queue.get()
@@ -284,6 +289,8 @@ def collect(root: str, cfg: CollectConfig, workers: int = 1, progress: bool = Tr
                     continue
                 frames += int(item)
                 bar.advance(job)
+                log.episode(frames)
+        log.finish(frames)
         for p in procs:
             p.join()
             if p.exitcode != 0:
@@ -295,6 +302,38 @@ def collect(root: str, cfg: CollectConfig, workers: int = 1, progress: bool = Tr
                 p.terminate()
                 p.join(timeout=10)
     return frames
+
+
+LOG_EVERY_S = 60.0
+
+
+class _ProgressLog:
+    """Progress as plain lines on stderr, at most one per ``every_s`` seconds (None: silent)."""
+
+    def __init__(self, total: int, every_s: float | None) -> None:
+        self.total, self.every_s = total, every_s
+        self.done = 0
+        self.t0 = self.last = time.monotonic()
+
+    def episode(self, frames: int) -> None:
+        self.done += 1
+        if self.every_s is not None and time.monotonic() - self.last >= self.every_s:
+            self._line(frames)
+
+    def finish(self, frames: int) -> None:
+        if self.every_s is not None:
+            self._line(frames)
+
+    def _line(self, frames: int) -> None:
+        self.last = time.monotonic()
+        minutes = (self.last - self.t0) / 60.0
+        rate = self.done / max(minutes, 1e-9)
+        print(
+            f"collected {self.done}/{self.total} episodes ({frames} frames) in "
+            f"{minutes:.1f} min, {rate:.1f} episodes/min",
+            file=sys.stderr,
+            flush=True,
+        )
 
 
 def _raise_interrupt(signum: int, frame: object) -> None:
