@@ -137,6 +137,19 @@ def test_waypoint_subgoal_box_for_tasks_that_move_an_entity():
         assert "flat_block" not in priv["interference"]  # the pushed block is never repelled
         far = e.waypoint_box(np.array([5.0, priv["positions"]["flat_block"][1], 0.8]))
         assert far is not None and far.x2 == pytest.approx(64.0)  # beyond the edge: on the border
+        # in the final push the sub-goal is the block itself again, tracked
+        e.render_enabled = False
+        seen = []
+        for _ in range(12):
+            pos = obs.privileged["positions"]
+            move = np.clip((pos["subgoal_next"] - pos["end_effector"]) / 0.08, -1, 1)
+            obs = e.step(np.array([*move, 0.0, -1.0])).observation
+            seen.append(obs.privileged["subgoal_object"])
+            if seen[-1] != "subgoal_next":
+                break
+        assert seen[-1] == "flat_block" and obs.privileged["subgoal_fixed"] is False, seen
+        pos = obs.privileged["positions"]
+        assert pos["subgoal_next"][0] > pos["flat_block"][0] + 0.2  # the push target, far right
 
 
 PLANTED = {

@@ -16,9 +16,9 @@ Guide anchors (privileged, for the oracle VLM): the env runs the task's `Scripte
 (noise 0) alongside, advanced once per new env step on the observed positions, and publishes its
 current waypoint: ``positions["subgoal_next"]`` (fingertip target, world metres),
 "subgoal_grip" (0 open / 1 closed), "subgoal_wrist" (the waypoint's wrist action),
-"subgoal_object" (the entity whose box is the sub-goal: the button of a push task, else
-"subgoal_next", the waypoint's own box that `observe` adds to "boxes"), "subgoal_fixed" (True for
-a waypoint: a place, which the tracker must not follow), "interference" (entities to avoid) and
+"subgoal_object" (the entity whose box is the sub-goal: the button, or the entity in the final
+push or pull; before it, "subgoal_next", the waypoint's own box that `observe` adds to "boxes"),
+"subgoal_fixed" (True for a waypoint: a place, which the tracker must not follow), "interference" (entities to avoid) and
 "success". The oracle follows them without knowing any RoboDesk geometry. The guide's waypoint
 tolerances are widened to `GUIDE_REACH_M`: sign actions move the fingertip in ≈ 8 cm steps, so a
 sign-driven effector stops up to half a step per axis from a target and would never meet the
@@ -98,15 +98,19 @@ def _subgoal_object(task: str) -> str:
     return task.removesuffix("_off_table")
 
 
-# The sub-goal s_t of φ_C is the task's entity where the task is to touch it (the buttons), and
-# the solver's next waypoint where the entity must be moved (a place beside it, then past it):
-# boxing the block itself drew the end effector onto the block, against φ_s's detour around it.
+# The sub-goal s_t of φ_C is the entity the hand is to touch or move (a button; a block, the
+# slide or the drawer handle in the final push or pull), and on the way there, the solver's
+# waypoint: a place beside the entity. Boxing the block during the approach drew the end
+# effector onto it, against φ_s's detour to its left side; a place past the desk's edge during
+# the push rewarded lifting the hand over the block, which moves faster than pushing it
+# (measured with the simulator predictor, flat block, instance 0).
 WAYPOINT_ENTITY = "subgoal_next"
 WAYPOINT_BOX = 0.125  # side of the waypoint's box, a fraction of the image side (8 px at 64)
 
 
-def _subgoal_is_place(task: str) -> bool:
-    return not task.startswith("push_")
+def _subgoal_is_place(task: str, phase: int, phases: int) -> bool:
+    """Whether waypoint ``phase`` of ``phases`` is a place to reach rather than the entity."""
+    return not task.startswith("push_") and phase < phases - 1
 
 
 # Distance (m) at which the guide counts a waypoint as reached: ≈ the residual of a sign
@@ -130,6 +134,7 @@ class _Guide:
         self.interference = tuple(o for o in _MOVABLE if o != self.object)
         self.step = -1
         self.anchors: dict[str, Any] = {}
+        self.place = False
 
     def reset(self) -> None:
         self.solver.reset()
@@ -140,13 +145,15 @@ class _Guide:
         if step != self.step:
             self.step = step
             action = self.solver.act(Observation(image=_BLANK, privileged={"positions": positions}))
-            wp = self.solver.waypoints(positions)[self.solver.phase]
+            points = self.solver.waypoints(positions)
+            wp = points[self.solver.phase]
             self.anchors = {
                 "subgoal_next": np.asarray(wp.target, dtype=np.float64).copy(),
                 "subgoal_grip": 1 if action[4] < 0 else 0,
                 "subgoal_wrist": float(wp.wrist),
             }
-        place = _subgoal_is_place(self.solver.task)
+            self.place = _subgoal_is_place(self.solver.task, self.solver.phase, len(points))
+        place = self.place
         return {
             **self.anchors,
             "subgoal_object": WAYPOINT_ENTITY if place else self.object,
