@@ -18,8 +18,8 @@ current waypoint: ``positions["subgoal_next"]`` (fingertip target, world metres)
 "subgoal_grip" (0 open / 1 closed), "subgoal_wrist" (the waypoint's wrist action),
 "subgoal_object" (the entity whose box is the sub-goal: the button, or the entity in the final
 push or pull; before it, "subgoal_next", the waypoint's own box that `observe` adds to "boxes"),
-"subgoal_fixed" (True for a waypoint: a place, which the tracker must not follow), "interference" (entities to avoid) and
-"success". The oracle follows them without knowing any RoboDesk geometry. The guide's waypoint
+"subgoal_fixed" (True for a waypoint: a place, which the tracker must not follow),
+"interference" (entities to avoid) and "success". The oracle follows them without knowing any RoboDesk geometry. The guide's waypoint
 tolerances are widened to `GUIDE_REACH_M`: sign actions move the fingertip in ≈ 8 cm steps, so a
 sign-driven effector stops up to half a step per axis from a target and would never meet the
 solver's 0.5–2 cm tolerances (the guide stalled at the first waypoint).
