@@ -19,10 +19,11 @@ current waypoint: ``positions["subgoal_next"]`` (fingertip target, world metres)
 "subgoal_object" (the entity whose box is the sub-goal: the button, or the entity in the final
 push or pull; before it, "subgoal_next", the waypoint's own box that `observe` adds to "boxes"),
 "subgoal_fixed" (True for a waypoint: a place, which the tracker must not follow),
-"interference" (entities to avoid) and "success". The oracle follows them without knowing any RoboDesk geometry. The guide's waypoint
-tolerances are widened to `GUIDE_REACH_M`: sign actions move the fingertip in ≈ 8 cm steps, so a
-sign-driven effector stops up to half a step per axis from a target and would never meet the
-solver's 0.5–2 cm tolerances (the guide stalled at the first waypoint).
+"interference" (entities to avoid) and "success". The oracle follows them without knowing any
+RoboDesk geometry. The guide's waypoint tolerances are widened to `GUIDE_REACH_M`: sign actions
+move the fingertip in ≈ 8 cm steps, so a sign-driven effector stops up to half a step per axis
+from a target and would never meet the solver's 0.5–2 cm tolerances (the guide stalled at the
+first waypoint).
 """
 
 from __future__ import annotations
