@@ -106,6 +106,19 @@ def test_guide_anchors_follow_the_solver_waypoints(env):
         env.render_enabled = True
 
 
+def test_a_never_reset_copy_steps_a_block_off_the_desk():
+    # the simulator predictor's copy is only set_state()'d; upstream's off-table reward reads
+    # the start positions that reset() stores (this raised KeyError: 'upright_block')
+    with RoboDeskEnv("flat_block_off_table") as live, RoboDeskEnv("flat_block_off_table") as copy:
+        live.render_enabled = copy.render_enabled = False
+        live.reset(seed=0)
+        live.physics.named.data.qpos["flat_block"][2] = 0.5  # below the desk top
+        live.physics.forward()
+        copy.set_state(live.get_state())
+        out = copy.step(np.zeros(5))
+        assert out.success
+
+
 def test_projection_lands_in_the_segmented_boxes(env):
     obs = env.reset(seed=5)
     boxes, pos = obs.privileged["boxes"], obs.privileged["positions"]

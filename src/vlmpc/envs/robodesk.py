@@ -330,6 +330,9 @@ class RoboDeskEnv:
         # False skips rendering (black frames): for solvers and checks that need no pixels.
         self.render_enabled = True
         self._guide = _Guide(task)
+        # A copy that is only ever set_state()'d (the simulator predictor's) is never reset:
+        # without these, upstream's step raised KeyError once a block left the desk.
+        self._remember_start()
 
     # -- appearance and cameras ------------------------------------------------------------
     @property
@@ -535,11 +538,15 @@ class RoboDeskEnv:
             physics.data.qvel[:9] = 0.0
             physics.forward()
             desk.physics_copy.data.qpos[:] = physics.data.qpos[:]
-        for name in ("ball", "upright_block", "flat_block"):
-            desk.original_pos[name] = physics.named.data.xpos[name].copy()
+        self._remember_start()
         desk.drawer_opened = False
         self._guide.reset()
         return self.observe()
+
+    def _remember_start(self) -> None:
+        """Upstream's start positions of the movable objects (its off-table rewards read them)."""
+        for name in _MOVABLE:
+            self._desk.original_pos[name] = self.physics.named.data.xpos[name].copy()
 
     def observe(self) -> Observation:
         t0 = time.perf_counter()
