@@ -154,11 +154,10 @@ class _Guide:
                 "subgoal_wrist": float(wp.wrist),
             }
             self.place = _subgoal_is_place(self.solver.task, self.solver.phase, len(points))
-        place = self.place
         return {
             **self.anchors,
-            "subgoal_object": WAYPOINT_ENTITY if place else self.object,
-            "subgoal_fixed": place,
+            "subgoal_object": WAYPOINT_ENTITY if self.place else self.object,
+            "subgoal_fixed": self.place,
             "interference": self.interference,
         }
 
