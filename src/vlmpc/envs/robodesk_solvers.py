@@ -133,6 +133,14 @@ def drawer_waypoints(pos: dict[str, np.ndarray]) -> list[Waypoint]:
     Conclusion: within the VP² protocol (position-only IK at 1 cm per repeat, 15 steps) the
     drawer opens past 0.2 only from the rare starts whose hand already points down; the hook
     above is kept (it opens every start by ≈ 0.02–0.08).
+
+    Rates over many starts (15 steps, rendering off, ≈ 0.5 s a rollout): 0 of 300 random seeds
+    at noise 0.1 and 0 of 300 at noise 0; among seeds 0–59 one "succeeds" (52), but its start
+    state is in contact and the zero-action step alone opens the drawer to −0.219. VP²'s
+    published drawer strategy, re-implemented from its description (site 5 cm left of and in
+    front of the handle, wrist driven towards π, half-open fingers, then a slow pull at
+    a_y = −0.2), opens 0 of 20 starts in 15 steps and 0 of 12 in 60: with this physics (mujoco
+    4.0, upstream's position-only IK) most starts cannot even descend to the handle.
     """
     h = pos["drawer_handle"]
     return [
