@@ -67,7 +67,16 @@ def test_a_fixed_subgoal_is_not_tracked() -> None:
     obs = env.reset(seed=0)
     cfg = PlannerConfig(method="vlmpc", sampling=SAMPLING)
     planner = build_planner(cfg, PlaceVLM(w_pixel=0.5), ToyPredictor(env), env.action_space)
+    given: list[int] = []
+    track = planner.tracker.track
+
+    def counting_track(image, boxes, videos, actions=None):  # type: ignore[no-untyped-def]
+        given.append(len(boxes))
+        return track(image, boxes, videos, actions)
+
+    planner.tracker.track = counting_track  # type: ignore[method-assign]
     res, _ = _plan(planner, obs, env.goal_task())
+    assert given == [res.tracked_boxes.shape[2] - 1]  # the place never reaches the tracker
     np.testing.assert_allclose(
         res.tracked_boxes[:, :, 1], np.broadcast_to([1, 1, 5, 5], (12, 3, 4))
     )

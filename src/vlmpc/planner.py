@@ -271,9 +271,12 @@ class VLMPCPlanner:
         clock.start()
         tracked: TrackResult | None = None
         if boxes is not None:
-            tracked = self.tracker.track(obs.image, boxes, videos, samples)
             if subgoal_fixed:
+                moving = [b for i, b in enumerate(boxes) if i != 1]
+                tracked = self.tracker.track(obs.image, moving, videos, samples)
                 tracked = hold_box(tracked, 1, boxes[1], obs.image)
+            else:
+                tracked = self.tracker.track(obs.image, boxes, videos, samples)
         clock.stop("tracking")
 
         # C_P (eq. 8), C_VLM (eq. 12), C = w_D·Ĉ_P + (1 − w_D)·Ĉ_VLM (eq. 15).

@@ -85,18 +85,23 @@ class Tracker(Protocol):
 
 
 def hold_box(result: TrackResult, k: int, box: Box, image: np.ndarray) -> TrackResult:
-    """``result`` with object ``k`` held at ``box`` (pixels of ``image``) in every frame.
+    """``result`` with a fixed object inserted at index ``k``: ``box`` (pixels of ``image``) in
+    every frame, confidence 1, never lost.
 
-    For a sub-goal that is a place, not an object: nothing in the predictions moves it.
+    For a sub-goal that is a place, not an object: nothing in the predictions moves it, so it
+    is left out of the tracker's input and inserted here (0 <= k <= K).
     """
+    n, t, count = result.lost.shape
+    if not 0 <= k <= count:
+        raise ValueError(f"k must be in [0, {count}], got {k}")
     h, w = result.frame_size
-    boxes = result.boxes.copy()
-    confidence = result.confidence.copy()
-    lost = result.lost.copy()
-    boxes[:, :, k] = _scaled_boxes([box], image, h, w)[0].as_array()
-    confidence[:, :, k] = 1.0
-    lost[:, :, k] = False
-    return TrackResult(boxes, confidence, lost, result.frame_size)
+    fixed = np.broadcast_to(_scaled_boxes([box], image, h, w)[0].as_array(), (n, t, 4))
+    return TrackResult(
+        np.insert(result.boxes, k, fixed, axis=2),
+        np.insert(result.confidence, k, 1.0, axis=2),
+        np.insert(result.lost, k, False, axis=2),
+        result.frame_size,
+    )
 
 
 def localization_boxes(loc: Localization) -> tuple[list[Box], tuple[str, ...]]:
