@@ -17,7 +17,7 @@ from vlmpc.tracking import (
     NCCTracker,
     OpenCVTracker,
     build_tracker,
-    hold_box,
+    insert_fixed_box,
     localization_boxes,
 )
 from vlmpc.types import Box, Task
@@ -71,14 +71,14 @@ def test_integer_shifts_are_exact_and_independent_per_sample() -> None:
     assert not res.lost.any() and res.confidence.min() > 0.9
 
 
-def test_hold_box_inserts_a_place_where_it_is() -> None:
+def test_insert_fixed_box_inserts_a_place_where_it_is() -> None:
     pos = np.array([[[11, 10], [12, 10], [13, 10]]])
     image = (_square_video(np.array([[[10, 10]]]))[0, 0].permute(1, 2, 0).numpy() * 255).astype(
         np.uint8
     )
     res = NCCTracker().track(image, [Box(10, 10, 14, 14), Box(2, 2, 6, 6)], _square_video(pos))
     assert res.boxes[0, 2, 0, 0] == pytest.approx(13, abs=0.05)  # tracked: follows the square
-    held = hold_box(res, 1, Box(10, 10, 14, 14), image)
+    held = insert_fixed_box(res, 1, Box(10, 10, 14, 14), image)
     assert held.boxes.shape == (1, 3, 3, 4) and held.lost.shape == (1, 3, 3)
     np.testing.assert_allclose(held.boxes[:, :, 1], np.broadcast_to([10, 10, 14, 14], (1, 3, 4)))
     np.testing.assert_array_equal(held.boxes[:, :, 0], res.boxes[:, :, 0])  # others untouched
@@ -88,10 +88,10 @@ def test_hold_box_inserts_a_place_where_it_is() -> None:
     # a box given in pixels of a 2x larger observation is scaled to the predicted frames
     big = np.zeros((2 * image.shape[0], 2 * image.shape[1], 3), np.uint8)
     np.testing.assert_allclose(
-        hold_box(res, 1, Box(20, 20, 28, 28), big).boxes[0, 0, 1], [10, 10, 14, 14]
+        insert_fixed_box(res, 1, Box(20, 20, 28, 28), big).boxes[0, 0, 1], [10, 10, 14, 14]
     )
     with pytest.raises(ValueError, match="k must be in"):
-        hold_box(res, 3, Box(1, 1, 2, 2), image)
+        insert_fixed_box(res, 3, Box(1, 1, 2, 2), image)
 
 
 def test_vanished_box_is_lost_and_held() -> None:

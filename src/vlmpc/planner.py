@@ -41,7 +41,7 @@ from vlmpc.tracking import (
     Tracker,
     TrackResult,
     build_tracker,
-    hold_box,
+    insert_fixed_box,
     localization_boxes,
 )
 from vlmpc.types import ActionSpace, Box, Observation, PlanResult, Task, check_image
@@ -272,9 +272,9 @@ class VLMPCPlanner:
         tracked: TrackResult | None = None
         if boxes is not None:
             if subgoal_fixed:
-                moving = [b for i, b in enumerate(boxes) if i != 1]
+                moving = [boxes[0], *boxes[2:]]
                 tracked = self.tracker.track(obs.image, moving, videos, samples)
-                tracked = hold_box(tracked, 1, boxes[1], obs.image)
+                tracked = insert_fixed_box(tracked, 1, boxes[1], obs.image)
             else:
                 tracked = self.tracker.track(obs.image, boxes, videos, samples)
         clock.stop("tracking")

@@ -38,7 +38,7 @@ __all__ = [
     "TrackResult",
     "Tracker",
     "build_tracker",
-    "hold_box",
+    "insert_fixed_box",
     "localization_boxes",
 ]
 
@@ -84,7 +84,7 @@ class Tracker(Protocol):
     ) -> TrackResult: ...
 
 
-def hold_box(result: TrackResult, k: int, box: Box, image: np.ndarray) -> TrackResult:
+def insert_fixed_box(result: TrackResult, k: int, box: Box, image: np.ndarray) -> TrackResult:
     """``result`` with a fixed object inserted at index ``k``: ``box`` (pixels of ``image``) in
     every frame, confidence 1, never lost.
 
