@@ -132,6 +132,9 @@ def test_board_episode_with_a_board_dmvfn_checkpoint(tmp_path: Path) -> None:
     finally:
         episode.close()
     assert summary["planned_steps"] == 2 and summary["predictor"] == "dmvfn"
+    from vlmpc.prediction.checkpoint import checkpoint_identity
+
+    assert summary["checkpoint_id"] == checkpoint_identity(tmp_path)  # which weights, not a name
     with pytest.raises(ValueError, match="image size"):
         build_episode(replace_size(config, 64))
 

@@ -113,6 +113,18 @@ def test_report_header_states_what_produced_the_numbers(run_dir: Path) -> None:
     assert "Ablation" in md
 
 
+def test_report_header_names_the_weights(run_dir: Path) -> None:
+    import json
+
+    files = sorted(run_dir.glob("episodes/*/*/*.json"))
+    for path in files[:-1]:  # the last one is an older record without an identity
+        record = json.loads(path.read_text())
+        record["checkpoint_id"] = {"weights_sha256": "0123456789abcdef", "step": 4000}
+        path.write_text(json.dumps(record))
+    md = write_report(run_dir)["markdown"].read_text()
+    assert "weights sha256 0123456789abcdef at step 4000; 1 older episode(s) record none" in md
+
+
 def test_report_plots_and_cli(run_dir: Path, tmp_path: Path) -> None:
     out = tmp_path / "rep"
     assert main(["report", str(run_dir), "--out", str(out)]) == 0

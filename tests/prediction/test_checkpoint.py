@@ -3,7 +3,7 @@ import json
 import pytest
 import torch
 
-from vlmpc.prediction.checkpoint import load_checkpoint, save_checkpoint
+from vlmpc.prediction.checkpoint import checkpoint_identity, load_checkpoint, save_checkpoint
 from vlmpc.prediction.dmvfn_act import DMVFNAct, DMVFNActConfig
 from vlmpc.prediction.normalization import ActionNorm
 from vlmpc.prediction.rollout import DEFAULT_CHECKPOINT, DMVFNActPredictor
@@ -107,3 +107,14 @@ def test_action_norm() -> None:
     assert stats.kind == "stats" and ActionNorm.from_dict(stats.to_dict()) == stats
     with pytest.raises(ValueError, match="scale"):
         ActionNorm((0.0,), (0.0,))
+
+
+def test_identity_tells_weights_apart(tmp_path) -> None:
+    _save(tmp_path / "a")
+    _save(tmp_path / "b")
+    ident = checkpoint_identity(tmp_path / "a")
+    assert ident == checkpoint_identity(tmp_path / "b")  # same seed, same weights
+    assert ident["step"] == 7 and ident["world"] == "toy" and len(ident["weights_sha256"]) == 16
+    torch.manual_seed(2)
+    save_checkpoint(tmp_path / "c", DMVFNAct(CFG), ActionNorm.from_bounds([-0.1, -0.1], [0.1, 0.1]))
+    assert checkpoint_identity(tmp_path / "c")["weights_sha256"] != ident["weights_sha256"]

@@ -28,6 +28,7 @@ import time
 from collections.abc import Callable
 from contextlib import AbstractContextManager, nullcontext
 from dataclasses import dataclass, field, replace
+from pathlib import Path
 from typing import Any, Literal
 
 import numpy as np
@@ -611,7 +612,7 @@ def build_episode(
         kind = "simulator (perfect predictor, privileged)"
     else:
         kind = "DMVFN-Act" + (" (UNTRAINED weights)" if config.checkpoint == "untrained" else "")
-    description = {
+    description: dict[str, Any] = {
         "vlm": config.vlm,
         "vlm_kind": describe_vlm(config.vlm) if vlm is not None else "none (vp2-mppi asks no VLM)",
         "predictor": "toy" if config.env == "toy" else config.predictor,
@@ -621,6 +622,12 @@ def build_episode(
         "num_samples": pconf.sampling.num_samples,
         "horizon": pconf.sampling.horizon,
     }
+    if kind.startswith("DMVFN-Act") and config.checkpoint != "untrained":
+        from vlmpc.prediction.checkpoint import checkpoint_identity
+        from vlmpc.prediction.rollout import DEFAULT_CHECKPOINT
+
+        where = DEFAULT_CHECKPOINT if checkpoint == "default" else Path(str(checkpoint))
+        description["checkpoint_id"] = checkpoint_identity(where)
     if config.env == "board":
         description["instruction"] = full_task.instruction
         description["image_size"] = env.image_size

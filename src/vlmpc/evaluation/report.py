@@ -158,6 +158,17 @@ def _unique(episodes: Sequence[dict[str, Any]], key: str) -> str:
     return ", ".join(values) if values else "–"
 
 
+def _weights(episodes: Sequence[dict[str, Any]]) -> str:
+    """ " (weights sha256 …, step …)" from the episodes that record their checkpoint's identity."""
+    ids = [e["checkpoint_id"] for e in episodes if isinstance(e.get("checkpoint_id"), dict)]
+    if not ids:
+        return ""
+    named = dict.fromkeys(f"{i.get('weights_sha256')} at step {i.get('step')}" for i in ids)
+    missing = len(episodes) - len(ids)
+    tail = f"; {missing} older episode(s) record none" if missing else ""
+    return f" (weights sha256 {', '.join(named)}{tail})"
+
+
 def _header(run_dir: Path, meta: dict[str, Any], episodes: Sequence[dict[str, Any]]) -> list[str]:
     config = meta.get("config", {})
     machine = meta.get("machine", {})
@@ -173,7 +184,7 @@ def _header(run_dir: Path, meta: dict[str, Any], episodes: Sequence[dict[str, An
         "",
         f"- **VLM**: {_unique(episodes, 'vlm_kind')} (spec `{config.get('vlm', '?')}`)",
         f"- **Predictor**: {_unique(episodes, 'predictor_kind')}; checkpoint: "
-        f"{_unique(episodes, 'checkpoint')}",
+        f"{_unique(episodes, 'checkpoint')}{_weights(episodes)}",
         f"- **Preset**: {config.get('preset', '?')} (N = {_unique(episodes, 'num_samples')}, "
         f"T = {_unique(episodes, 'horizon')}); goal: {config.get('goal', '?')}; "
         f"max env steps {config.get('max_steps', '?')} (one zero step + planned steps)",

@@ -15,6 +15,7 @@ files beside these (see ``vlmpc.training.state``).
 
 from __future__ import annotations
 
+import hashlib
 import json
 import os
 import tempfile
@@ -35,6 +36,7 @@ __all__ = [
     "Checkpoint",
     "atomic_save_tensors",
     "atomic_write_json",
+    "checkpoint_identity",
     "load_checkpoint",
     "load_tensors",
     "read_json",
@@ -209,3 +211,28 @@ def load_checkpoint(directory: str | Path, device: str | torch.device = "cpu") -
         step=int(cfg.get("step", 0)),
         meta=dict(cfg.get("meta", {})),
     )
+
+
+def checkpoint_identity(directory: str | Path) -> dict[str, Any]:
+    """What tells one checkpoint from another in a result file (weights read, not built).
+
+    Returns:
+        ``{"weights_sha256", "step", "world", "init", "train_episodes"}``: the first 16 hex
+        digits of a SHA-256 over the weights' names, shapes and values, the training step, and
+        the provenance recorded in the checkpoint's meta (None where absent).
+    """
+    root = Path(directory)
+    hasher = hashlib.sha256()  # over the tensors: safetensors' header order is not stable
+    for name, tensor in sorted(load_tensors(root / WEIGHTS_FILE).items()):
+        hasher.update(f"{name}:{tensor.dtype}:{tuple(tensor.shape)}".encode())
+        hasher.update(tensor.contiguous().numpy().tobytes())
+    digest = hasher.hexdigest()[:16]
+    cfg = read_json(root / CONFIG_FILE)
+    meta = cfg.get("meta", {})
+    return {
+        "weights_sha256": digest,
+        "step": int(cfg.get("step", 0)),
+        "world": meta.get("world"),
+        "init": meta.get("init"),
+        "train_episodes": meta.get("train_episodes"),
+    }
