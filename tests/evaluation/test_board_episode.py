@@ -51,9 +51,26 @@ def test_board_config_errors(kwargs: dict[str, Any], message: str) -> None:
         EpisodeConfig(env="board", predictor="simulator", **kwargs)
 
 
-def test_board_dmvfn_needs_a_board_checkpoint() -> None:
-    with pytest.raises(ValueError, match="RoboDesk's"):
-        build_episode(EpisodeConfig(env="board", predictor="dmvfn", **TINY))
+def test_board_dmvfn_refuses_robodesk_weights() -> None:
+    from vlmpc.prediction.rollout import SHIPPED_CHECKPOINTS
+
+    robodesk = str(SHIPPED_CHECKPOINTS["robodesk"])
+    with pytest.raises(ValueError, match="5 action axes; the board has 2"):
+        build_episode(EpisodeConfig(env="board", predictor="dmvfn", checkpoint=robodesk, **TINY))
+
+
+def test_board_dmvfn_default_is_the_shipped_board_checkpoint() -> None:
+    from vlmpc.prediction.checkpoint import checkpoint_identity
+    from vlmpc.prediction.rollout import SHIPPED_CHECKPOINTS
+
+    episode = build_episode(EpisodeConfig(env="board", predictor="dmvfn", **TINY))
+    try:
+        assert episode.env.image_size == 64
+        shipped = checkpoint_identity(SHIPPED_CHECKPOINTS["board"])
+        assert episode.description["checkpoint_id"] == shipped
+        assert shipped["world"] == "board"
+    finally:
+        episode.close()
 
 
 def test_board_episode_composes_and_runs_two_planned_steps(tmp_path: Path) -> None:

@@ -90,11 +90,20 @@ def test_no_temporary_files_left(tmp_path) -> None:
     assert not [p for p in (tmp_path / "ck").iterdir() if p.name.endswith(".tmp")]
 
 
-def test_load_default_gives_clear_error_when_absent() -> None:
-    if (DEFAULT_CHECKPOINT / "config.json").is_file():
-        pytest.skip("a default checkpoint is shipped")
-    with pytest.raises(FileNotFoundError, match="vlmpc train"):
-        DMVFNActPredictor.load_default()
+def test_load_default_gives_clear_error_when_absent(tmp_path, monkeypatch) -> None:
+    from vlmpc.prediction import rollout
+
+    monkeypatch.setitem(rollout.SHIPPED_CHECKPOINTS, "board", tmp_path / "absent")
+    with pytest.raises(FileNotFoundError, match="vlmpc train --data data/board"):
+        DMVFNActPredictor.load_default(world="board")
+    with pytest.raises(ValueError, match="world must be one of"):
+        DMVFNActPredictor.load_default(world="kitchen")
+
+
+def test_shipped_checkpoints_load() -> None:
+    for world, dims in (("robodesk", 5), ("board", 2)):
+        assert DMVFNActPredictor.load_default(world=world).action_dim == dims
+    assert DEFAULT_CHECKPOINT.name == "robodesk"
 
 
 def test_action_norm() -> None:

@@ -76,6 +76,9 @@ def test_train_init_and_resume(store, tmp_path) -> None:
     )
     ck2 = load_checkpoint(out2)
     assert ck2.meta["train_episodes"] == 2 and ck2.meta["stage"] == "multistep"
+    from vlmpc.prediction.checkpoint import checkpoint_identity
+
+    assert ck2.meta["init_weights_sha256"] == checkpoint_identity(out)["weights_sha256"]
     records = [json.loads(x) for x in (out2 / "metrics.jsonl").read_text().splitlines()]
     assert records[-1]["step"] == 2
     pred = DMVFNActPredictor.load(out2)

@@ -526,12 +526,11 @@ def _build_board(config: EpisodeConfig) -> tuple[Env, Predictor, VLM | None, Tas
     size = config.image_size
     if config.predictor == "dmvfn":
         if config.checkpoint in (None, "default"):
-            raise ValueError(
-                "the packaged DMVFN-Act checkpoint is RoboDesk's (5 action axes, not the board's "
-                "2): pass --checkpoint of a board checkpoint (`vlmpc train --data data/board "
-                "--init ...`), 'untrained', or use --predictor simulator"
-            )
-        if config.checkpoint == "untrained":
+            from vlmpc.prediction.rollout import DMVFNActPredictor
+
+            dev = config.device or ("cuda" if torch.cuda.is_available() else "cpu")
+            dmvfn = DMVFNActPredictor.load_default(dev, world="board")
+        elif config.checkpoint == "untrained":
             from vlmpc.prediction.dmvfn_act import DMVFNAct, DMVFNActConfig
             from vlmpc.prediction.normalization import ActionNorm
             from vlmpc.prediction.rollout import DMVFNActPredictor
@@ -624,9 +623,10 @@ def build_episode(
     }
     if kind.startswith("DMVFN-Act") and config.checkpoint != "untrained":
         from vlmpc.prediction.checkpoint import checkpoint_identity
-        from vlmpc.prediction.rollout import DEFAULT_CHECKPOINT
+        from vlmpc.prediction.rollout import SHIPPED_CHECKPOINTS
 
-        where = DEFAULT_CHECKPOINT if checkpoint == "default" else Path(str(checkpoint))
+        shipped = SHIPPED_CHECKPOINTS["board" if config.env == "board" else "robodesk"]
+        where = shipped if checkpoint == "default" else Path(str(checkpoint))
         description["checkpoint_id"] = checkpoint_identity(where)
     if config.env == "board":
         description["instruction"] = full_task.instruction

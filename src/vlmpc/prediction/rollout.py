@@ -22,9 +22,19 @@ from vlmpc.prediction.checkpoint import load_checkpoint
 from vlmpc.prediction.dmvfn_act import DMVFNAct
 from vlmpc.prediction.normalization import ActionNorm
 
-__all__ = ["DEFAULT_CHECKPOINT", "DMVFNActPredictor", "autoregressive_rollout"]
+__all__ = [
+    "DEFAULT_CHECKPOINT",
+    "SHIPPED_CHECKPOINTS",
+    "DMVFNActPredictor",
+    "autoregressive_rollout",
+]
 
-DEFAULT_CHECKPOINT = Path(__file__).resolve().parent.parent / "assets" / "checkpoints" / "robodesk"
+_ASSETS = Path(__file__).resolve().parent.parent / "assets" / "checkpoints"
+SHIPPED_CHECKPOINTS: dict[str, Path] = {
+    "robodesk": _ASSETS / "robodesk",
+    "board": _ASSETS / "board",
+}
+DEFAULT_CHECKPOINT = SHIPPED_CHECKPOINTS["robodesk"]
 
 
 def autoregressive_rollout(
@@ -121,15 +131,20 @@ class DMVFNActPredictor:
         return cls(ckpt.model, ckpt.action_norm, device, **kwargs)
 
     @classmethod
-    def load_default(cls, device: str | torch.device = "cpu", **kwargs: Any) -> DMVFNActPredictor:
-        """Loads the shipped RoboDesk checkpoint from ``vlmpc/assets/checkpoints/robodesk``."""
-        if not (DEFAULT_CHECKPOINT / "config.json").is_file():
+    def load_default(
+        cls, device: str | torch.device = "cpu", world: str = "robodesk", **kwargs: Any
+    ) -> DMVFNActPredictor:
+        """Loads the checkpoint shipped for ``world`` from ``vlmpc/assets/checkpoints/<world>``."""
+        if world not in SHIPPED_CHECKPOINTS:
+            raise ValueError(f"world must be one of {sorted(SHIPPED_CHECKPOINTS)}, got {world!r}")
+        where = SHIPPED_CHECKPOINTS[world]
+        if not (where / "config.json").is_file():
             raise FileNotFoundError(
-                f"no shipped DMVFN-Act checkpoint at {DEFAULT_CHECKPOINT}; train one with "
-                "`vlmpc train --data data/robodesk --out checkpoints/robodesk` and pass it "
+                f"no shipped DMVFN-Act checkpoint at {where}; train one with "
+                f"`vlmpc train --data data/{world} --out checkpoints/{world}` and pass it "
                 "explicitly, or copy it there"
             )
-        return cls.load(DEFAULT_CHECKPOINT, device, **kwargs)
+        return cls.load(where, device, **kwargs)
 
     @property
     def image_size(self) -> int:
