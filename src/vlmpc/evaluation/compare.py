@@ -1,0 +1,131 @@
+"""Paired comparison of two eval runs on the episodes they share (`vlmpc report A --against B`).
+
+Two runs that differ in one thing (the predictor, the checkpoint, the VLM) are best compared on
+the same starts: episodes are paired by (method, task, seed, instance), so the table counts
+the starts only A solved, only B solved and both, and compares planned steps to success where
+both succeeded. Unpaired episodes are counted and left out.
+"""
+
+from __future__ import annotations
+
+import csv
+from collections.abc import Sequence
+from dataclasses import asdict, dataclass
+from pathlib import Path
+from typing import Any
+
+from vlmpc.evaluation.report import load_episodes
+
+__all__ = ["PairedRow", "compare_runs", "paired_rows", "write_comparison"]
+
+Key = tuple[str, str, int, int]
+
+
+@dataclass(frozen=True)
+class PairedRow:
+    """One (method, task) cell of the paired comparison; task "all" pools a method's tasks.
+
+    Attributes:
+        pairs: starts present in both runs.
+        successes_a / successes_b: successes among those pairs.
+        only_a / only_b: pairs solved by one run only.
+        both: pairs solved by both.
+        mean_steps_a / mean_steps_b: planned steps to success over the ``both`` pairs (None if
+            there are none), so the two means are over the same starts.
+    """
+
+    method: str
+    task: str
+    pairs: int
+    successes_a: int
+    successes_b: int
+    only_a: int
+    only_b: int
+    both: int
+    mean_steps_a: float | None
+    mean_steps_b: float | None
+
+
+def _key(e: dict[str, Any]) -> Key:
+    return (str(e["method"]), str(e["task"]), int(e["seed"]), int(e["instance"]))
+
+
+def _cell(
+    method: str, task: str, pairs: Sequence[tuple[dict[str, Any], dict[str, Any]]]
+) -> PairedRow:
+    both = [(a, b) for a, b in pairs if a["success"] and b["success"]]
+
+    def steps(side: int) -> float | None:
+        values = [float(p[side]["first_success_step"]) for p in both]
+        return sum(values) / len(values) if values else None
+
+    return PairedRow(
+        method=method,
+        task=task,
+        pairs=len(pairs),
+        successes_a=sum(bool(a["success"]) for a, _ in pairs),
+        successes_b=sum(bool(b["success"]) for _, b in pairs),
+        only_a=sum(bool(a["success"]) and not b["success"] for a, b in pairs),
+        only_b=sum(bool(b["success"]) and not a["success"] for a, b in pairs),
+        both=len(both),
+        mean_steps_a=steps(0),
+        mean_steps_b=steps(1),
+    )
+
+
+def paired_rows(
+    episodes_a: Sequence[dict[str, Any]], episodes_b: Sequence[dict[str, Any]]
+) -> tuple[list[PairedRow], int, int]:
+    """The paired table, and how many episodes of A and of B had no partner."""
+    a = {_key(e): e for e in episodes_a}
+    b = {_key(e): e for e in episodes_b}
+    shared = sorted(a.keys() & b.keys())
+    rows: list[PairedRow] = []
+    for method in dict.fromkeys(k[0] for k in shared):
+        mine = [k for k in shared if k[0] == method]
+        for task in dict.fromkeys(k[1] for k in mine):
+            rows.append(_cell(method, task, [(a[k], b[k]) for k in mine if k[1] == task]))
+        rows.append(_cell(method, "all", [(a[k], b[k]) for k in mine]))
+    return rows, len(a) - len(shared), len(b) - len(shared)
+
+
+def compare_runs(run_a: Path | str, run_b: Path | str) -> tuple[list[PairedRow], int, int]:
+    """`paired_rows` over the episode files of two run directories."""
+    return paired_rows(load_episodes(run_a), load_episodes(run_b))
+
+
+def _fmt(value: float | None) -> str:
+    return "–" if value is None else f"{value:.1f}"
+
+
+def write_comparison(run_a: Path | str, run_b: Path | str, out: Path | str) -> dict[str, Path]:
+    """Writes ``comparison.md`` and ``comparison.csv`` into ``out``; returns their paths."""
+    rows, lone_a, lone_b = compare_runs(run_a, run_b)
+    if not rows:
+        raise ValueError(f"{run_a} and {run_b} share no (method, task, seed, instance) episode")
+    out = Path(out)
+    out.mkdir(parents=True, exist_ok=True)
+    lines = [
+        f"# Paired comparison: A = {Path(run_a).name}, B = {Path(run_b).name}",
+        "",
+        f"Episodes paired by (method, task, seed, instance); unpaired and left out: {lone_a} of "
+        f"A, {lone_b} of B. Steps are planned steps to success over the starts both solved.",
+        "",
+        "| method | task | pairs | A successes | B successes | only A | only B | both "
+        "| A steps | B steps |",
+        "|---|---|---:|---:|---:|---:|---:|---:|---:|---:|",
+    ]
+    for r in rows:
+        task = f"**{r.task}**" if r.task == "all" else r.task
+        lines.append(
+            f"| {r.method} | {task} | {r.pairs} | {r.successes_a} | {r.successes_b} | {r.only_a} "
+            f"| {r.only_b} | {r.both} | {_fmt(r.mean_steps_a)} | {_fmt(r.mean_steps_b)} |"
+        )
+    md = out / "comparison.md"
+    md.write_text("\n".join(lines) + "\n", encoding="utf-8")
+    path_csv = out / "comparison.csv"
+    with open(path_csv, "w", newline="", encoding="utf-8") as f:
+        writer = csv.DictWriter(f, fieldnames=list(asdict(rows[0])))
+        writer.writeheader()
+        writer.writerows(asdict(r) for r in rows)
+    return {"markdown": md, "csv": path_csv}

@@ -1,0 +1,60 @@
+"""`vlmpc report A --against B`: episodes paired start by start, counted from the files."""
+
+from __future__ import annotations
+
+import json
+from pathlib import Path
+from typing import Any
+
+from vlmpc.cli import main
+from vlmpc.evaluation.compare import paired_rows
+from vlmpc.evaluation.runner import EvalConfig, run_eval
+
+
+def _ep(
+    task: str, instance: int, success: bool, steps: int, method: str = "vlmpc"
+) -> dict[str, Any]:
+    return {
+        "method": method,
+        "task": task,
+        "seed": 1,
+        "instance": instance,
+        "success": success,
+        "first_success_step": steps if success else None,
+    }
+
+
+def test_pairs_only_shared_starts_and_counts_each_side() -> None:
+    a = [_ep("reach", 0, True, 4), _ep("reach", 1, True, 6), _ep("reach", 2, False, 0)]
+    b = [_ep("reach", 0, True, 8), _ep("reach", 1, False, 0), _ep("reach", 2, True, 3)]
+    b.append(_ep("reach", 9, True, 1))  # no partner in A
+    rows, lone_a, lone_b = paired_rows(a, b)
+    reach = rows[0]
+    assert (reach.task, reach.pairs, reach.successes_a, reach.successes_b) == ("reach", 3, 2, 2)
+    assert (reach.only_a, reach.only_b, reach.both) == (1, 1, 1)
+    assert (reach.mean_steps_a, reach.mean_steps_b) == (4.0, 8.0)  # over start 0 only
+    assert rows[-1].task == "all" and (lone_a, lone_b) == (0, 1)
+
+
+def test_report_against_cli(tmp_path: Path) -> None:
+    config = EvalConfig(suite="toy", tasks=("reach",), instances=3, methods=("vlmpc",))
+
+    def runner(success: bool):
+        def fake(spec: Any, slots: int) -> dict[str, Any]:
+            return {**_ep(spec.job.task, spec.job.instance, success, 5), "planned_steps": 5}
+
+        return fake
+
+    run_eval(tmp_path / "a", config, ["vlmpc"], runner=runner(True))
+    run_eval(tmp_path / "b", config, ["vlmpc"], runner=runner(False))
+    out = tmp_path / "rep"
+    assert (
+        main(["report", str(tmp_path / "a"), "--against", str(tmp_path / "b"), "--out", str(out)])
+        == 0
+    )
+    md = (out / "comparison.md").read_text()
+    assert "| vlmpc | reach | 3 | 3 | 0 | 3 | 0 | 0 | – | – |" in md
+    empty = tmp_path / "empty"
+    (empty / "episodes").mkdir(parents=True)
+    (empty / "run.json").write_text(json.dumps({"config": {}}))
+    assert main(["report", str(tmp_path / "a"), "--against", str(empty), "--out", str(out)]) == 2
