@@ -447,11 +447,13 @@ def describe_vlm(spec: str) -> str:
     return f"model {spec}"
 
 
-def load_dmvfn(checkpoint: str | None, device: str | None = None) -> Predictor:
-    """DMVFN-Act's predictor from ``checkpoint`` (None = the packaged default).
+def load_dmvfn(
+    checkpoint: str | None, device: str | None = None, world: str = "robodesk"
+) -> Predictor:
+    """DMVFN-Act's predictor from ``checkpoint`` (None = the one shipped for ``world``).
 
     Args:
-        checkpoint: a checkpoint directory; None for the shipped RoboDesk one; "untrained" for
+        checkpoint: a checkpoint directory; None or "default" for the shipped one; "untrained" for
             freshly initialised weights of the default architecture (latency benchmarks only:
             every block runs, so the cost equals a trained default model's).
         device: torch device; None = CUDA when present, else CPU.
@@ -467,8 +469,8 @@ def load_dmvfn(checkpoint: str | None, device: str | None = None) -> Predictor:
         dim = ACTION_SPACE.dim
         model = DMVFNAct(DMVFNActConfig(action_dim=dim))
         return DMVFNActPredictor(model, ActionNorm((0.0,) * dim, (1.0,) * dim), dev)
-    if checkpoint is None:
-        return DMVFNActPredictor.load_default(dev)
+    if checkpoint in (None, "default"):
+        return DMVFNActPredictor.load_default(dev, world=world)
     return DMVFNActPredictor.load(checkpoint, dev)
 
 
@@ -525,12 +527,7 @@ def _build_board(config: EpisodeConfig) -> tuple[Env, Predictor, VLM | None, Tas
     predictor: Predictor | None = None
     size = config.image_size
     if config.predictor == "dmvfn":
-        if config.checkpoint in (None, "default"):
-            from vlmpc.prediction.rollout import DMVFNActPredictor
-
-            dev = config.device or ("cuda" if torch.cuda.is_available() else "cpu")
-            dmvfn = DMVFNActPredictor.load_default(dev, world="board")
-        elif config.checkpoint == "untrained":
+        if config.checkpoint == "untrained":
             from vlmpc.prediction.dmvfn_act import DMVFNAct, DMVFNActConfig
             from vlmpc.prediction.normalization import ActionNorm
             from vlmpc.prediction.rollout import DMVFNActPredictor
@@ -540,7 +537,7 @@ def _build_board(config: EpisodeConfig) -> tuple[Env, Predictor, VLM | None, Tas
             norm = ActionNorm.from_bounds(ACTION_SPACE.low, ACTION_SPACE.high, ACTION_SPACE.names)
             dmvfn = DMVFNActPredictor(model, norm, dev)
         else:
-            loaded = load_dmvfn(config.checkpoint, config.device)
+            loaded = load_dmvfn(config.checkpoint, config.device, world="board")
             from vlmpc.prediction.rollout import DMVFNActPredictor
 
             assert isinstance(loaded, DMVFNActPredictor)
