@@ -104,6 +104,7 @@ def run(args: argparse.Namespace) -> int:
     from vlmpc.prediction.checkpoint import load_checkpoint
     from vlmpc.prediction.dmvfn_act import DMVFNAct, DMVFNActConfig
     from vlmpc.prediction.normalization import ActionNorm
+    from vlmpc.prediction.rollout import checkpoint_dir
     from vlmpc.training.losses import LossConfig
     from vlmpc.training.state import STATE_FILE
     from vlmpc.training.trainer import TrainConfig, Trainer
@@ -148,7 +149,7 @@ def run(args: argparse.Namespace) -> int:
         model, norm = ckpt.model, ckpt.action_norm
         print(f"resuming {args.out} from step {ckpt.step}")
     elif args.init is not None:
-        ckpt = load_checkpoint(_init_dir(args.init), device=args.device)
+        ckpt = load_checkpoint(checkpoint_dir(args.init), device=args.device)
         model, norm = ckpt.model, ckpt.action_norm
         source_names = norm.names or tuple(ckpt.meta.get("action_names", ()))
         if tuple(source_names) != names or norm.dim != dim or ckpt.config.image_size != size:
@@ -199,7 +200,9 @@ def run(args: argparse.Namespace) -> int:
     if args.init is not None:  # "default" changes between releases: name the weights
         from vlmpc.prediction.checkpoint import checkpoint_identity
 
-        meta["init_weights_sha256"] = checkpoint_identity(_init_dir(args.init))["weights_sha256"]
+        meta["init_weights_sha256"] = checkpoint_identity(checkpoint_dir(args.init))[
+            "weights_sha256"
+        ]
     if init_mapping is not None:
         meta["action_mapping"] = dict(init_mapping)
     print(
@@ -240,12 +243,3 @@ def run(args: argparse.Namespace) -> int:
         f"{result.samples_per_s:.1f} samples/s; checkpoint in {args.out}"
     )
     return 130 if result.interrupted else 0
-
-
-def _init_dir(init: Path) -> Path:
-    """--init's directory ("default": the shipped RoboDesk checkpoint)."""
-    if str(init) == "default":
-        from vlmpc.prediction.rollout import DEFAULT_CHECKPOINT
-
-        return DEFAULT_CHECKPOINT
-    return Path(init)

@@ -14,7 +14,7 @@ from dataclasses import asdict, dataclass
 from pathlib import Path
 from typing import Any
 
-from vlmpc.evaluation.report import load_episodes
+from vlmpc.evaluation.report import _fmt, load_episodes
 
 __all__ = ["PairedRow", "compare_runs", "paired_rows", "write_comparison"]
 
@@ -94,10 +94,6 @@ def compare_runs(run_a: Path | str, run_b: Path | str) -> tuple[list[PairedRow],
     return paired_rows(load_episodes(run_a), load_episodes(run_b))
 
 
-def _fmt(value: float | None) -> str:
-    return "–" if value is None else f"{value:.1f}"
-
-
 def write_comparison(run_a: Path | str, run_b: Path | str, out: Path | str) -> dict[str, Path]:
     """Writes ``comparison.md`` and ``comparison.csv`` into ``out``; returns their paths."""
     rows, lone_a, lone_b = compare_runs(run_a, run_b)
@@ -119,7 +115,7 @@ def write_comparison(run_a: Path | str, run_b: Path | str, out: Path | str) -> d
         task = f"**{r.task}**" if r.task == "all" else r.task
         lines.append(
             f"| {r.method} | {task} | {r.pairs} | {r.successes_a} | {r.successes_b} | {r.only_a} "
-            f"| {r.only_b} | {r.both} | {_fmt(r.mean_steps_a)} | {_fmt(r.mean_steps_b)} |"
+            f"| {r.only_b} | {r.both} | {_fmt(r.mean_steps_a, 1)} | {_fmt(r.mean_steps_b, 1)} |"
         )
     md = out / "comparison.md"
     md.write_text("\n".join(lines) + "\n", encoding="utf-8")

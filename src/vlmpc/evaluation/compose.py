@@ -28,7 +28,6 @@ import time
 from collections.abc import Callable
 from contextlib import AbstractContextManager, nullcontext
 from dataclasses import dataclass, field, replace
-from pathlib import Path
 from typing import Any, Literal
 
 import numpy as np
@@ -620,10 +619,9 @@ def build_episode(
     }
     if kind.startswith("DMVFN-Act") and config.checkpoint != "untrained":
         from vlmpc.prediction.checkpoint import checkpoint_identity
-        from vlmpc.prediction.rollout import SHIPPED_CHECKPOINTS
+        from vlmpc.prediction.rollout import checkpoint_dir
 
-        shipped = SHIPPED_CHECKPOINTS["board" if config.env == "board" else "robodesk"]
-        where = shipped if checkpoint == "default" else Path(str(checkpoint))
+        where = checkpoint_dir(checkpoint, "board" if config.env == "board" else "robodesk")
         description["checkpoint_id"] = checkpoint_identity(where)
     if config.env == "board":
         description["instruction"] = full_task.instruction

@@ -27,6 +27,7 @@ __all__ = [
     "SHIPPED_CHECKPOINTS",
     "DMVFNActPredictor",
     "autoregressive_rollout",
+    "checkpoint_dir",
 ]
 
 _ASSETS = Path(__file__).resolve().parent.parent / "assets" / "checkpoints"
@@ -35,6 +36,16 @@ SHIPPED_CHECKPOINTS: dict[str, Path] = {
     "board": _ASSETS / "board",
 }
 DEFAULT_CHECKPOINT = SHIPPED_CHECKPOINTS["robodesk"]
+
+
+def checkpoint_dir(spec: str | Path | None, world: str = "robodesk") -> Path:
+    """The directory a checkpoint argument names: None or "default" is the one shipped for
+    ``world``; anything else is a path."""
+    if spec is None or str(spec) == "default":
+        if world not in SHIPPED_CHECKPOINTS:
+            raise ValueError(f"world must be one of {sorted(SHIPPED_CHECKPOINTS)}, got {world!r}")
+        return SHIPPED_CHECKPOINTS[world]
+    return Path(spec)
 
 
 def autoregressive_rollout(
@@ -135,9 +146,7 @@ class DMVFNActPredictor:
         cls, device: str | torch.device = "cpu", world: str = "robodesk", **kwargs: Any
     ) -> DMVFNActPredictor:
         """Loads the checkpoint shipped for ``world`` from ``vlmpc/assets/checkpoints/<world>``."""
-        if world not in SHIPPED_CHECKPOINTS:
-            raise ValueError(f"world must be one of {sorted(SHIPPED_CHECKPOINTS)}, got {world!r}")
-        where = SHIPPED_CHECKPOINTS[world]
+        where = checkpoint_dir(None, world)
         if not (where / "config.json").is_file():
             raise FileNotFoundError(
                 f"no shipped DMVFN-Act checkpoint at {where}; train one with "
