@@ -98,3 +98,23 @@ def test_load_from_store(tmp_path) -> None:
     eps = load_episodes(store.paths(), max_episodes=2)
     assert len(eps) == 2
     assert len(WindowSet(eps)) == 2 * 3
+
+
+def test_boxes_travel_with_their_frames() -> None:
+    eps = [_episode(5, 0), _episode(4, 100)]
+    # box row j of an episode holds (offset + j) in every coordinate, like its frame
+    boxes = [
+        np.repeat((off + np.arange(e.frames.shape[0]))[:, None], 4, 1)
+        for e, off in zip(eps, (0, 100), strict=True)
+    ]
+    ws = WindowSet(eps, horizon=2, boxes=[b.astype(float) for b in boxes])
+    b = ws.gather(np.arange(len(ws)))
+    assert b.boxes is not None and b.boxes.shape == (len(ws), 3, 4)
+    i = b.context[:, 1, 0, 0, 0].astype(int)
+    assert np.all(b.boxes[:, 0, 0] == i)  # O_t's box
+    assert np.all(b.boxes[:, 2, 0] == b.targets[:, 1, 0, 0, 0])  # O_{t+2}'s box
+    assert WindowSet(eps).gather(np.arange(2)).boxes is None
+    with pytest.raises(ValueError, match=r"boxes\[1\] must be \(5, 4\)"):
+        WindowSet(eps, boxes=[boxes[0], boxes[0]])
+    with pytest.raises(ValueError, match="1 arrays for 2 episodes"):
+        WindowSet(eps, boxes=boxes[:1])

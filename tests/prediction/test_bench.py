@@ -45,9 +45,10 @@ def test_quality_and_speed_reports() -> None:
     assert len(copy) == 3 and copy[0] > copy[-1]  # error grows with the horizon
     assert set(q["per_step"]) == {"dmvfn_act", "zero_actions", "copy_last"}
     assert q["sensitivity"]["clips_with_motion"] == 8
-    assert q["ee_box"]["true_change_255"] > 10
-    ratio = q["ee_box"]["error_over_change"]["dmvfn_act"]
+    assert q["motion_box"]["true_change_255"] > 10
+    ratio = q["motion_box"]["error_over_change"]["dmvfn_act"]
     assert np.isfinite(ratio) and ratio > 0
+    assert "effector_box" not in q  # the clips carry no boxes
     s = speed_report(pred, samples=(2, 3), horizon=2, loop_samples=2)
     assert [r["N"] for r in s["rows"]] == [2, 3]
     assert all(r["batched_frames_per_s"] > 0 and r["gflops"] > 0 for r in s["rows"])
@@ -94,3 +95,23 @@ def test_command_writes_json(tmp_path) -> None:
     assert bench_predictor.run(args) == 0
     data = json.loads((tmp_path / "out.json").read_text())
     assert "quality" in data and data["speed"]["rows"][0]["N"] == 2
+
+
+def test_effector_box_ratio_is_measured_inside_the_given_boxes() -> None:
+    torch.manual_seed(0)
+    pred = DMVFNActPredictor(DMVFNAct(CFG), NORM)
+    rng = np.random.default_rng(0)
+    eps = [_episode(rng) for _ in range(2)]
+    # a 4 x 4 box where the square is (rows 4+k..7+k), and one clip's box out of view
+    boxes = [np.array([[5.0, 4.0 + k, 9.0, 8.0 + k] for k in range(7)]) for _ in eps]
+    boxes[1][:] = np.nan
+    clips = WindowSet(eps, horizon=1, boxes=boxes)
+    q = quality_report(pred, clips, max_clips=len(clips))
+    e = q["effector_box"]
+    # union of O_t's and O_{t+1}'s boxes: 4 columns x 5 rows; NaN boxes select no pixel
+    assert e["pixels_per_clip"] == 20 * 5 / 10
+    # the square (3 columns) moves one row a step: 2 rows x 3 columns of the box's 20 pixels
+    # change by 210
+    assert np.isclose(e["true_change_255"], 210 * 6 / 20, atol=0.5)
+    ratio = e["error_over_change"]["dmvfn_act"]
+    assert np.isfinite(ratio) and ratio > 0

@@ -1,7 +1,15 @@
 import pytest
 import torch
 
-from vlmpc.training.losses import LossConfig, laplacian_l1, motion_weighted_l1
+from vlmpc.prediction.dmvfn_act import DMVFNOutput
+from vlmpc.prediction.metrics import box_masks
+from vlmpc.training.losses import (
+    LossConfig,
+    box_l1,
+    laplacian_l1,
+    motion_weighted_l1,
+    prediction_loss,
+)
 from vlmpc.training.schedule import WarmupCosine
 
 
@@ -38,3 +46,29 @@ def test_schedule_warmup_then_cosine() -> None:
 def test_loss_config_validation() -> None:
     with pytest.raises(ValueError, match="levels"):
         LossConfig(levels=0)
+
+
+def test_box_l1_counts_only_pixels_inside_each_box() -> None:
+    target = torch.zeros(2, 3, 8, 8)
+    pred = target.clone()
+    pred[0, :, 1:3, 1:3] = 0.6  # inside sample 0's box
+    pred[1, :, 6:, 6:] = 1.0  # outside sample 1's box
+    boxes = torch.tensor([[1.0, 1.0, 3.0, 5.0], [0.0, 0.0, 4.0, 4.0]])
+    assert box_masks(boxes, 8, 8).sum(dim=(1, 2)).tolist() == [8, 16]
+    # 4 wrong pixels of 0.6 among the 8 + 16 selected ones
+    assert float(box_l1(pred, target, boxes)) == pytest.approx(0.6 * 4 / 24)
+    nan = torch.full((2, 4), float("nan"))
+    assert float(box_l1(pred, target, nan)) == 0.0  # no box: nothing selected
+
+
+def test_effector_term_needs_boxes() -> None:
+    out = DMVFNOutput(torch.zeros(1, 3, 8, 8), [torch.zeros(1, 3, 8, 8)], None)
+    cfg = LossConfig(effector_weight=2.0)
+    target = torch.ones(1, 3, 8, 8)
+    with pytest.raises(ValueError, match="effector_box"):
+        prediction_loss(out, target, target, cfg)
+    box = torch.tensor([[0.0, 0.0, 2.0, 2.0]])
+    total, terms = prediction_loss(out, target, target, cfg, box)
+    assert terms["effector_l1"] == pytest.approx(1.0)
+    base, _ = prediction_loss(out, target, target, LossConfig())
+    assert float(total) == pytest.approx(float(base) + 2.0)

@@ -12,6 +12,7 @@ from vlmpc.prediction.checkpoint import load_checkpoint
 from vlmpc.prediction.dmvfn_act import DMVFNAct, DMVFNActConfig
 from vlmpc.prediction.metrics import psnr
 from vlmpc.prediction.normalization import ActionNorm
+from vlmpc.training.losses import LossConfig
 from vlmpc.training.trainer import TrainConfig, Trainer
 
 MODEL = DMVFNActConfig(action_dim=2, image_size=16, width=0.1, rgb_head_width=8)
@@ -117,3 +118,26 @@ def test_mismatched_data_is_rejected(tmp_path) -> None:
         Trainer(DMVFNAct(other), NORM, WindowSet(_episodes(1)), None, cfg)
     with pytest.raises(ValueError, match="exactly one"):
         TrainConfig(out=tmp_path, steps=1, minutes=1.0)
+
+
+def test_effector_weight_trains_with_boxes_and_refuses_without(tmp_path) -> None:
+    eps = _episodes(3)
+    boxes = [np.tile([4.0, 4.0, 12.0, 12.0], (e.frames.shape[0], 1)) for e in eps]
+    cfg = TrainConfig(
+        out=tmp_path / "run",
+        steps=3,
+        batch=4,
+        warmup=1,
+        ckpt_every=3,
+        log_every=1,
+        loss=LossConfig(effector_weight=1.0),
+    )
+    torch.manual_seed(0)
+    with pytest.raises(ValueError, match="built with boxes"):
+        Trainer(DMVFNAct(MODEL), NORM, WindowSet(eps), None, cfg)
+    result = Trainer(DMVFNAct(MODEL), NORM, WindowSet(eps, boxes=boxes), None, cfg).run()
+    assert result.step == 3
+    lines = [
+        json.loads(line) for line in (tmp_path / "run" / "metrics.jsonl").read_text().splitlines()
+    ]
+    assert all(r["effector_l1"] > 0 for r in lines if "loss" in r)

@@ -42,6 +42,12 @@ def add_arguments(p: argparse.ArgumentParser) -> None:
         default=10,
         help="samples timed in the per-sample loop (scaled to N)",
     )
+    p.add_argument(
+        "--effector-boxes",
+        default="auto",
+        choices=["auto", "segmentation", "projection", "none"],
+        help="where the end-effector box comes from (auto: segmentation for RoboDesk stores)",
+    )
     p.add_argument("--run-all-blocks", action="store_true", help="ignore the router")
     p.add_argument("--threads", type=int, default=2, help="torch.set_num_threads")
     p.add_argument("--device", default="cpu")
@@ -66,12 +72,19 @@ def _print_quality(q: dict[str, Any]) -> None:
         f" in moving box {s['in_box_255']:.2f}, outside {s['outside_box_255']:.2f}"
         f" ({s['clips_with_motion']} clips with motion)"
     )
-    e = q["ee_box"]
-    ratios = ", ".join(f"{k} {v:.2f}" for k, v in e["error_over_change"].items())
-    print(
-        f"end-effector box at step 1: true change {e['true_change_255']:.1f}/255; "
-        f"error / change: {ratios} (copy-last = 1.00)"
-    )
+    labels = {
+        "effector_box": "end-effector box (simulator)",
+        "motion_box": "box of every changed pixel",
+    }
+    for key, label in labels.items():
+        if key not in q:
+            continue
+        e = q[key]
+        ratios = ", ".join(f"{k} {v:.2f}" for k, v in e["error_over_change"].items())
+        print(
+            f"{label} at step 1 ({e['pixels_per_clip']:.0f} px a clip): true change "
+            f"{e['true_change_255']:.1f}/255; error / change: {ratios} (copy-last = 1.00)"
+        )
 
 
 def _print_speed(s: dict[str, Any]) -> None:
@@ -117,12 +130,24 @@ def run(args: argparse.Namespace) -> int:
     if not args.skip_quality:
         if args.data is None:
             raise ValueError("--data is needed for the quality part (or pass --skip-quality)")
-        _, val_paths = EpisodeStore(args.data).split(args.val_fraction, seed=0)
+        store = EpisodeStore(args.data)
+        _, val_paths = store.split(args.val_fraction, seed=0)
         if not val_paths:
             raise ValueError(
                 f"{args.data} has no held-out episodes at --val-fraction {args.val_fraction}"
             )
-        clips = WindowSet(load_episodes(val_paths), horizon=args.horizon)
+        val_eps = load_episodes(val_paths)
+        boxes = None
+        world = store.meta.get("world")
+        source = args.effector_boxes
+        if source == "auto":
+            source = "segmentation" if world == "robodesk" else "none"
+        if source != "none":
+            from vlmpc.data.effector import effector_boxes
+
+            size = int(val_eps[0].frames.shape[1])
+            boxes = effector_boxes([e.states for e in val_eps], str(world), size, source)
+        clips = WindowSet(val_eps, horizon=args.horizon, boxes=boxes)
         if len(clips) == 0:
             raise ValueError(f"no held-out episode is longer than --horizon {args.horizon}")
         results["quality"] = quality_report(pred, clips, args.max_clips)

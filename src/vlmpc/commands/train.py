@@ -80,6 +80,12 @@ def add_arguments(p: argparse.ArgumentParser) -> None:
         default=1.0,
         help="weight of the L1 term on pixels that move (0 = DMVFN's loss only)",
     )
+    opt.add_argument(
+        "--effector-weight",
+        type=float,
+        default=0.0,
+        help="weight of an L1 term inside the end-effector box (RoboDesk stores; default 0)",
+    )
     opt.add_argument("--augment", action="store_true", help="photometric jitter (off by default)")
     opt.add_argument("--seed", type=int, default=0)
     run = p.add_argument_group("run")
@@ -128,7 +134,7 @@ def run(args: argparse.Namespace) -> int:
         val_windows=args.val_windows,
         augment=args.augment,
         seed=args.seed,
-        loss=LossConfig(motion_weight=args.motion_weight),
+        loss=LossConfig(motion_weight=args.motion_weight, effector_weight=args.effector_weight),
     )
     store = EpisodeStore(args.data)
     train_paths, val_paths = store.split(args.val_fraction, seed=0)
@@ -187,7 +193,17 @@ def run(args: argparse.Namespace) -> int:
             norm = ActionNorm.from_data(np.concatenate([e.actions for e in episodes]), names)
     if norm.dim != dim:
         raise ValueError(f"{args.data} has {dim} action axes but the checkpoint expects {norm.dim}")
-    train_set = WindowSet(episodes, horizon=args.multistep, start_windows=args.start_windows)
+    boxes = None
+    if args.effector_weight > 0:
+        from vlmpc.data.effector import effector_boxes
+
+        # projection, not segmentation: ≈ 17k frames would take minutes of renders per run
+        boxes = effector_boxes(
+            [e.states for e in episodes], str(store.meta.get("world")), size, "projection"
+        )
+    train_set = WindowSet(
+        episodes, horizon=args.multistep, start_windows=args.start_windows, boxes=boxes
+    )
     val_set = WindowSet(val_eps, horizon=1) if val_eps else None
     meta = {
         "data": str(args.data),

@@ -32,6 +32,8 @@ import numpy as np
 if TYPE_CHECKING:
     import torch
 
+    from vlmpc.data.episodes import Episode
+
 __all__ = ["ClipBatch", "EpisodeLike", "WindowSet", "load_episodes"]
 
 
@@ -49,12 +51,15 @@ class ClipBatch:
         past_actions: (B, 2, A) float32, a_{t-1}, a_t (world units).
         actions: (B, K, A) float32, a_{t+1} .. a_{t+K}.
         targets: (B, K, H, W, 3) uint8, O_{t+1} .. O_{t+K}.
+        boxes: (B, K+1, 4) float end-effector boxes of O_t .. O_{t+K} (xyxy pixels, NaN where
+            unknown), or None when the set was built without boxes.
     """
 
     context: np.ndarray
     past_actions: np.ndarray
     actions: np.ndarray
     targets: np.ndarray
+    boxes: np.ndarray | None = None
 
     def __len__(self) -> int:
         return int(self.context.shape[0])
@@ -80,15 +85,30 @@ class WindowSet:
         episodes: objects with ``frames`` (L+1, H, W, 3) uint8 and ``actions`` (L, A).
         horizon: K, number of target frames per window (1 = teacher forcing).
         start_windows: also include the i = 0 window (frames[0] twice, zero past actions).
+        boxes: optional (L+1, 4) end-effector boxes per episode (`vlmpc.data.effector`),
+            carried into every batch.
     """
 
     def __init__(
-        self, episodes: Sequence[EpisodeLike], horizon: int = 1, start_windows: bool = False
+        self,
+        episodes: Sequence[EpisodeLike],
+        horizon: int = 1,
+        start_windows: bool = False,
+        boxes: Sequence[np.ndarray] | None = None,
     ):
         if horizon < 1:
             raise ValueError(f"horizon must be >= 1, got {horizon}")
         if len(episodes) == 0:
             raise ValueError("WindowSet needs at least one episode")
+        if boxes is not None:
+            if len(boxes) != len(episodes):
+                raise ValueError(f"boxes: {len(boxes)} arrays for {len(episodes)} episodes")
+            for k, (b, ep) in enumerate(zip(boxes, episodes, strict=True)):
+                if b.shape != (ep.frames.shape[0], 4):
+                    raise ValueError(
+                        f"boxes[{k}] must be ({ep.frames.shape[0]}, 4) like its frames, "
+                        f"got {b.shape}"
+                    )
         shape = episodes[0].frames.shape[1:]
         dim = episodes[0].actions.shape[1]
         frames, actions = [], []
@@ -118,6 +138,7 @@ class WindowSet:
             f_off += length + 1
             a_off += length + 2
         self.frames = np.concatenate(frames)  # (F, H, W, 3)
+        self.boxes = None if boxes is None else np.concatenate(boxes).astype(np.float32)  # (F, 4)
         self.action_rows = np.concatenate(actions)  # (M, A)
         self.prev_idx = np.concatenate(prev_idx).astype(np.int64)  # (W,)
         self.cur_idx = np.concatenate(cur_idx).astype(np.int64)
@@ -145,7 +166,10 @@ class WindowSet:
         past = self.action_rows[a0 + np.arange(2)]  # (B, 2, A)
         future = self.action_rows[a0 + 2 + steps]  # (B, K, A)
         targets = self.frames[self.cur_idx[idx][:, None] + 1 + steps]  # (B, K, H, W, 3)
-        return ClipBatch(ctx, past, future, targets)
+        boxes = None
+        if self.boxes is not None:
+            boxes = self.boxes[self.cur_idx[idx][:, None] + np.arange(self.horizon + 1)]
+        return ClipBatch(ctx, past, future, targets, boxes)
 
     def sample(self, batch_size: int, rng: np.random.Generator) -> ClipBatch:
         """A batch of windows drawn uniformly with replacement."""
@@ -165,7 +189,7 @@ class WindowSet:
             yield self.gather(order[start : start + batch_size])
 
 
-def load_episodes(paths: Sequence[Path], max_episodes: int | None = None) -> list[EpisodeLike]:
+def load_episodes(paths: Sequence[Path], max_episodes: int | None = None) -> list[Episode]:
     """Loads episode files with `vlmpc.data.episodes.EpisodeStore.load` (first ``max_episodes``)."""
     from vlmpc.data.episodes import EpisodeStore
 

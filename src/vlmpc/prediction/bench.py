@@ -4,10 +4,15 @@ Quality is measured on held-out K-step clips (`vlmpc.data.windows.WindowSet`) fo
 predictors side by side: DMVFN-Act with the true actions, copy-last-frame, and the same network
 with every action zeroed (if it is no better than with true actions, the actions are unused).
 
-The "end-effector box" of a clip is the bounding box of the pixels that really change at
-horizon 1 (|O_{t+1} − O_t| > ``change_threshold``), padded by 2 px: in these scenes the arm is
-what moves, and no camera projection is needed. Its ratio = mean |Ô_{t+1} − O_{t+1}| in the box
-/ mean |O_t − O_{t+1}| in the box (1.0 = no better than copying the last frame, 0 = perfect).
+Error where the arm acts, at horizon 1, as a ratio = mean |Ô_{t+1} − O_{t+1}| in a box / mean
+|O_t − O_{t+1}| in the box (1.0 = no better than copying the last frame, 0 = perfect), in two
+boxes:
+
+- "effector_box": the end effector's own box in O_t ∪ O_{t+1}, when the clips carry boxes from
+  the simulator (`vlmpc.data.effector`; RoboDesk);
+- "motion_box": the bounding box of every pixel that really changes (|O_{t+1} − O_t| >
+  ``change_threshold``), padded by 2 px. It needs no simulator, but in RoboDesk's renders the
+  arm's shadows change ≈ 2/3 of the frame, so this box is mostly not the effector.
 """
 
 from __future__ import annotations
@@ -20,8 +25,9 @@ import numpy as np
 import torch
 from torch import nn
 
+from vlmpc.data.effector import union_boxes
 from vlmpc.data.windows import WindowSet
-from vlmpc.prediction.metrics import psnr, ssim
+from vlmpc.prediction.metrics import box_masks, psnr, ssim
 from vlmpc.prediction.rollout import DMVFNActPredictor, autoregressive_rollout
 
 __all__ = ["count_macs", "matmul_gflops", "quality_report", "speed_report"]
@@ -36,12 +42,16 @@ class _Clips:
     zero_past: torch.Tensor
     zero_future: torch.Tensor
     targets: torch.Tensor  # (B, K, 3, H, W)
+    effector: torch.Tensor | None  # (B, 4) effector box of O_t ∪ O_{t+1}, or None
 
 
 def _clips(pred: DMVFNActPredictor, clips: WindowSet, limit: int) -> _Clips:
     batch = next(clips.iterate(limit, limit=limit))
     prev, cur, past, future, targets = batch.to_torch(pred.device)
     norm = pred.action_norm.normalize
+    effector = None
+    if batch.boxes is not None:
+        effector = torch.from_numpy(union_boxes(batch.boxes[:, 0], batch.boxes[:, 1]))
     return _Clips(
         prev,
         cur,
@@ -50,6 +60,7 @@ def _clips(pred: DMVFNActPredictor, clips: WindowSet, limit: int) -> _Clips:
         norm(torch.zeros_like(past)),
         norm(torch.zeros_like(future)),
         targets,
+        effector,
     )
 
 
@@ -119,12 +130,10 @@ def quality_report(
     diff = (videos["dmvfn_act"][:, 0] - other[:, 0]).abs()
     outside = ~masks[:, None].expand_as(diff)
     truth = c.targets[:, 0]
-    change_in_box = _in_box((c.cur - truth).abs(), masks)
-    box = {
-        name: _in_box((v[:, 0] - truth).abs(), masks) / change_in_box
-        for name, v in videos.items()
-        if name != "copy_last"
-    }
+    boxes = {"motion_box": _box_ratios(videos, c.cur, truth, masks)}
+    if c.effector is not None:
+        inside = box_masks(c.effector.to(truth.dtype), truth.shape[-2], truth.shape[-1])
+        boxes["effector_box"] = _box_ratios(videos, c.cur, truth, inside)
     return {
         "clips": int(c.prev.shape[0]),
         "horizon": int(c.targets.shape[1]),
@@ -135,9 +144,22 @@ def quality_report(
             "outside_box_255": 255 * (float(diff[outside].mean()) if bool(outside.any()) else 0.0),
             "clips_with_motion": int(masks.flatten(1).any(dim=1).sum()),
         },
-        "ee_box": {
-            "true_change_255": 255 * change_in_box,
-            "error_over_change": box,
+        **boxes,
+    }
+
+
+def _box_ratios(
+    videos: dict[str, torch.Tensor], cur: torch.Tensor, truth: torch.Tensor, masks: torch.Tensor
+) -> dict[str, Any]:
+    """Step-1 error / true change inside (B, H, W) masks, per predictor but copy-last."""
+    change = _in_box((cur - truth).abs(), masks)
+    return {
+        "true_change_255": 255 * change,
+        "pixels_per_clip": float(masks.flatten(1).sum(dim=1).float().mean()),
+        "error_over_change": {
+            name: _in_box((v[:, 0] - truth).abs(), masks) / change
+            for name, v in videos.items()
+            if name != "copy_last"
         },
     }
 

@@ -1,11 +1,11 @@
-"""Frame quality metrics on float images in [0, 1]: PSNR and SSIM, per image."""
+"""Frame quality metrics on float images in [0, 1] (PSNR and SSIM, per image) and box masks."""
 
 from __future__ import annotations
 
 import torch
 import torch.nn.functional as F
 
-__all__ = ["psnr", "ssim"]
+__all__ = ["box_masks", "psnr", "ssim"]
 
 
 def psnr(pred: torch.Tensor, target: torch.Tensor, eps: float = 1e-10) -> torch.Tensor:
@@ -45,3 +45,11 @@ def ssim(
     num = (2 * mx * my + c1) * (2 * sxy + c2)
     den = (mx * mx + my * my + c1) * (sxx + syy + c2)
     return (num / den).mean(dim=(-3, -2, -1)).reshape(lead)
+
+
+def box_masks(boxes: torch.Tensor, height: int, width: int) -> torch.Tensor:
+    """(B, H, W) bool masks of the pixels whose centres lie in (B, 4) xyxy boxes (NaN: empty)."""
+    ys = torch.arange(height, device=boxes.device, dtype=boxes.dtype) + 0.5
+    xs = torch.arange(width, device=boxes.device, dtype=boxes.dtype) + 0.5
+    x1, y1, x2, y2 = (boxes[:, i, None, None] for i in range(4))
+    return (xs >= x1) & (xs < x2) & (ys[:, None] >= y1) & (ys[:, None] < y2)

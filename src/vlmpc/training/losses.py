@@ -5,9 +5,12 @@ Total for one predicted step (K blocks, block k's merged output P_k, target G, c
     L = Σ_k decay^(K-1-k) · LapL1(P_k, G)                  DMVFN's loss (0.8^(8-k) for 9 blocks)
       + final_weight · LapL1(P_final, G)                   only with the RGB head (P_final ≠ P_K)
       + motion_weight · L1 on P_final weighted to pixels where G differs from O_t
+      + effector_weight · L1 on P_final averaged inside the end-effector box of O_t ∪ O_{t+1}
 
 The motion term exists because most pixels of a robot scene are static: plain L1 is dominated by
-the background, so the arm, the only thing the actions move, gets little gradient.
+the background, so the arm, the only thing the actions move, gets little gradient. It counts every
+changed pixel, and in RoboDesk's renders the arm's shadows change ≈ 2/3 of the frame between two
+steps; the effector term puts the weight where the hand is (boxes from `vlmpc.data.effector`).
 """
 
 from __future__ import annotations
@@ -18,8 +21,16 @@ import torch
 import torch.nn.functional as F
 
 from vlmpc.prediction.dmvfn_act import DMVFNOutput, block_loss_weights
+from vlmpc.prediction.metrics import box_masks
 
-__all__ = ["LossConfig", "laplacian_l1", "motion_weighted_l1", "prediction_loss"]
+__all__ = [
+    "LossConfig",
+    "box_l1",
+    "box_masks",
+    "laplacian_l1",
+    "motion_weighted_l1",
+    "prediction_loss",
+]
 
 _KERNEL_1D = torch.tensor([1.0, 4.0, 6.0, 4.0, 1.0]) / 16.0
 
@@ -34,6 +45,8 @@ class LossConfig:
         final_weight: weight of the RGB head's output (ignored without the head).
         motion_weight: weight of the motion-weighted L1 term (0 disables it).
         motion_scale: pixel change (in [0, 1]) at which a pixel counts as fully moving.
+        effector_weight: weight of the L1 term inside the end-effector box (0 disables it;
+            > 0 needs boxes with every batch).
     """
 
     levels: int = 5
@@ -41,14 +54,15 @@ class LossConfig:
     final_weight: float = 1.0
     motion_weight: float = 1.0
     motion_scale: float = 0.05
+    effector_weight: float = 0.0
 
     def __post_init__(self) -> None:
         if not 1 <= self.levels <= 8:
             raise ValueError(f"levels must be in [1, 8], got {self.levels}")
         if not 0.0 < self.block_decay <= 1.0:
             raise ValueError(f"block_decay must be in (0, 1], got {self.block_decay}")
-        if self.final_weight < 0 or self.motion_weight < 0:
-            raise ValueError("final_weight and motion_weight must be >= 0")
+        if self.final_weight < 0 or self.motion_weight < 0 or self.effector_weight < 0:
+            raise ValueError("final_weight, motion_weight and effector_weight must be >= 0")
         if not 0.0 < self.motion_scale <= 1.0:
             raise ValueError(f"motion_scale must be in (0, 1], got {self.motion_scale}")
 
@@ -87,8 +101,19 @@ def motion_weighted_l1(
     return (err * weight).sum() / weight.sum().clamp_min(1.0)
 
 
+def box_l1(pred: torch.Tensor, target: torch.Tensor, boxes: torch.Tensor) -> torch.Tensor:
+    """L1 averaged over the pixels inside each sample's box; (B, 3, H, W) images, (B, 4) boxes."""
+    mask = box_masks(boxes, pred.shape[-2], pred.shape[-1])[:, None].to(pred.dtype)
+    err = (pred - target).abs().mean(dim=1, keepdim=True)
+    return (err * mask).sum() / mask.sum().clamp_min(1.0)
+
+
 def prediction_loss(
-    output: DMVFNOutput, target: torch.Tensor, current: torch.Tensor, cfg: LossConfig
+    output: DMVFNOutput,
+    target: torch.Tensor,
+    current: torch.Tensor,
+    cfg: LossConfig,
+    effector_box: torch.Tensor | None = None,
 ) -> tuple[torch.Tensor, dict[str, float]]:
     """The loss of one predicted step and its terms (floats, for logging).
 
@@ -97,6 +122,8 @@ def prediction_loss(
         target: O_{t+1}, (B, 3, H, W).
         current: O_t, (B, 3, H, W).
         cfg: weights.
+        effector_box: (B, 4) end-effector box of O_t ∪ O_{t+1}; needed when
+            ``cfg.effector_weight > 0``.
     """
     if not output.blocks:
         raise ValueError("prediction_loss needs every block's output (call with return_blocks)")
@@ -118,4 +145,10 @@ def prediction_loss(
         motion = motion_weighted_l1(output.final, target, current, cfg.motion_scale)
         total = total + cfg.motion_weight * motion
         terms["motion_l1"] = float(motion.detach())
+    if cfg.effector_weight > 0:
+        if effector_box is None:
+            raise ValueError("effector_weight > 0 needs an effector_box for every sample")
+        effector = box_l1(output.final, target, effector_box)
+        total = total + cfg.effector_weight * effector
+        terms["effector_l1"] = float(effector.detach())
     return total, terms

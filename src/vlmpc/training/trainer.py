@@ -27,6 +27,7 @@ from typing import Any
 import numpy as np
 import torch
 
+from vlmpc.data.effector import union_boxes
 from vlmpc.data.windows import ClipBatch, WindowSet
 from vlmpc.prediction.checkpoint import load_checkpoint, save_checkpoint
 from vlmpc.prediction.dmvfn_act import DMVFNAct
@@ -162,6 +163,8 @@ class Trainer:
             raise ValueError(
                 f"train_set horizon {train_set.horizon} must equal multistep {config.multistep}"
             )
+        if config.loss.effector_weight > 0 and train_set.boxes is None:
+            raise ValueError("loss.effector_weight > 0 needs a train_set built with boxes")
         if train_set.action_dim != model.config.action_dim:
             raise ValueError(
                 f"data has {train_set.action_dim} action axes, the model expects "
@@ -243,10 +246,17 @@ class Trainer:
         total = prev.new_zeros(())
         terms: dict[str, float] = {}
         steps = future.shape[1]
+        boxes = None
+        if self.cfg.loss.effector_weight > 0:
+            if batch.boxes is None:
+                raise ValueError("effector_weight > 0 needs a training set built with boxes")
+            boxes = torch.from_numpy(union_boxes(batch.boxes[:, :-1], batch.boxes[:, 1:]))
+            boxes = boxes.to(self.device)  # (B, K, 4): the box of O_t ∪ O_{t+1} of each step
         for tau in range(steps):
             acts = torch.stack((a_prev, a_cur, future[:, tau]), dim=1)  # (B, 3, A)
             out = self.model(prev, cur, acts, return_blocks=True, generator=self.gen)
-            loss, t = prediction_loss(out, targets[:, tau], cur, self.cfg.loss)
+            box = None if boxes is None else boxes[:, tau]
+            loss, t = prediction_loss(out, targets[:, tau], cur, self.cfg.loss, box)
             total = total + loss / steps
             for k, v in t.items():
                 terms[k] = terms.get(k, 0.0) + v / steps

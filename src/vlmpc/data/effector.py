@@ -1,0 +1,95 @@
+"""End-effector boxes of recorded frames, from the simulator states stored with them.
+
+The predictor's quality where the arm acts (`vlmpc.prediction.bench`) and an optional training
+weight (`vlmpc.training.losses`) need to know where the end effector is in each frame. Episodes
+store the world's state with every frame, so the box comes from the simulator, two ways:
+
+- ``"segmentation"``: restore the state and box the effector's visible pixels in a segmentation
+  render: the same box the tracker and the oracle φ_C give (≈ 25 ms a frame on the project's
+  2-core machine);
+- ``"projection"``: the effector's point through the camera and a square around it: no render
+  (≈ 17k training frames in well under a second), but it ignores the arm's pose.
+
+RoboDesk only for now: the board's recorded state does not hold the pusher's full pose.
+Boxes are (F, 4) float arrays ``x1, y1, x2, y2`` in pixels of the ``image_size`` frame; a frame
+whose effector is out of view is a row of NaN.
+"""
+
+from __future__ import annotations
+
+from collections.abc import Sequence
+from typing import Any
+
+import numpy as np
+
+__all__ = ["PROJECTION_HALF", "SOURCES", "effector_boxes", "union_boxes"]
+
+SOURCES = ("segmentation", "projection")
+# Half side of the projected square, a fraction of the image side: 8 px at 64, about the
+# extent of the hand and fingers that segmentation boxes give at 64 px (≈ 13 × 13 px).
+PROJECTION_HALF = 0.125
+_VP2_STATE_DIM = 76
+
+
+def _robodesk_qpos(state: np.ndarray) -> np.ndarray:
+    """qpos (38,) of a 76-D VP² state: robot qpos 9, robot qvel 9, object qpos 29, ..."""
+    return np.concatenate([state[:9], state[18:47]])
+
+
+def effector_boxes(
+    states: Sequence[np.ndarray],
+    world: str,
+    image_size: int,
+    source: str = "segmentation",
+    env: Any = None,
+) -> list[np.ndarray]:
+    """Effector boxes (L+1, 4) of each episode's states (L+1, S).
+
+    Args:
+        states: one (L+1, S) array per episode.
+        world: the store's world; only "robodesk" is supported.
+        image_size: side of the frames the boxes are for.
+        source: "segmentation" or "projection" (see the module docstring).
+        env: a `RoboDeskEnv` to reuse (built here when None; it is left open for the caller).
+    """
+    if world != "robodesk":
+        raise ValueError(f"effector boxes need a RoboDesk store; this one is world {world!r}")
+    if source not in SOURCES:
+        raise ValueError(f"source must be one of {SOURCES}, got {source!r}")
+    for k, s in enumerate(states):
+        if s.ndim != 2 or s.shape[1] != _VP2_STATE_DIM:
+            raise ValueError(
+                f"episode {k}: RoboDesk states must be (L+1, {_VP2_STATE_DIM}), got {s.shape}"
+            )
+    if env is None:
+        from vlmpc.envs.robodesk import RoboDeskEnv
+
+        env = RoboDeskEnv("push_red", image_size=image_size)
+    if env.image_size != image_size:
+        raise ValueError(f"env renders {env.image_size} px frames, the boxes are for {image_size}")
+    if source == "projection":
+        half = PROJECTION_HALF * image_size
+        out = []
+        for s in states:
+            uv = env.project(s[:, -3:])  # the IK site, the last 3 entries of the VP² state
+            out.append(np.concatenate([uv - half, uv + half], axis=1).clip(0, image_size))
+        return out
+    qpos = env.physics.data.qpos
+    out = []
+    for s in states:
+        rows = np.full((s.shape[0], 4), np.nan)
+        for i, state in enumerate(s):
+            qpos[:] = _robodesk_qpos(state)
+            env.physics.forward()
+            box = env.boxes().get("end_effector")
+            if box is not None:
+                rows[i] = (box.x1, box.y1, box.x2, box.y2)
+        out.append(rows)
+    return out
+
+
+def union_boxes(a: np.ndarray, b: np.ndarray) -> np.ndarray:
+    """Row-wise union of (..., 4) xyxy boxes; NaN where either is NaN."""
+    return np.concatenate(
+        [np.minimum(a[..., :2], b[..., :2]), np.maximum(a[..., 2:], b[..., 2:])], axis=-1
+    )

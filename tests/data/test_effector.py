@@ -1,0 +1,62 @@
+import numpy as np
+import pytest
+
+from vlmpc.data.effector import effector_boxes, union_boxes
+from vlmpc.envs.robodesk import RoboDeskEnv
+
+
+@pytest.fixture(scope="module")
+def recorded():
+    """Two short real RoboDesk trajectories: their 76-D states and the env's own EE boxes."""
+    env = RoboDeskEnv("push_red", boxes=True)
+    states, live = [], []
+    rng = np.random.default_rng(0)
+    for seed in (1, 2):
+        obs = env.reset(seed=seed)
+        s, b = [obs.state], [obs.privileged["boxes"]["end_effector"]]
+        for _ in range(3):
+            obs = env.step(rng.uniform(-1, 1, size=5)).observation
+            s.append(obs.state)
+            b.append(obs.privileged["boxes"]["end_effector"])
+        states.append(np.stack(s))
+        live.append(np.array([[x.x1, x.y1, x.x2, x.y2] for x in b]))
+    yield env, states, live
+    env.close()
+
+
+def test_segmentation_boxes_restore_the_recorded_frames(recorded) -> None:
+    env, states, live = recorded
+    boxes = effector_boxes(states, "robodesk", 64, "segmentation", env=env)
+    assert [b.shape for b in boxes] == [(4, 4), (4, 4)]
+    for got, want in zip(boxes, live, strict=True):
+        np.testing.assert_allclose(got, want, atol=1e-6)
+    assert not np.allclose(boxes[0][0], boxes[0][-1])  # the arm moved
+
+
+def test_projection_boxes_sit_on_the_effector(recorded) -> None:
+    env, states, live = recorded
+    proj = effector_boxes(states, "robodesk", 64, "projection", env=env)
+    for got, want in zip(proj, live, strict=True):
+        centre = 0.5 * (got[:, :2] + got[:, 2:])
+        inside = (centre >= want[:, :2] - 2) & (centre <= want[:, 2:] + 2)
+        assert inside.all(), (got, want)
+        assert np.allclose(got[:, 2] - got[:, 0], 16)  # 2 x PROJECTION_HALF x 64
+
+
+def test_bad_input(recorded) -> None:
+    env, states, _ = recorded
+    with pytest.raises(ValueError, match="RoboDesk store; this one is world 'board'"):
+        effector_boxes(states, "board", 64, env=env)
+    with pytest.raises(ValueError, match="source must be one of"):
+        effector_boxes(states, "robodesk", 64, "depth", env=env)
+    with pytest.raises(ValueError, match=r"must be \(L\+1, 76\)"):
+        effector_boxes([states[0][:, :10]], "robodesk", 64, env=env)
+    with pytest.raises(ValueError, match="renders 64 px frames"):
+        effector_boxes(states, "robodesk", 96, env=env)
+
+
+def test_union_boxes() -> None:
+    a = np.array([[0.0, 1.0, 4.0, 5.0]])
+    b = np.array([[2.0, 0.0, 6.0, 3.0]])
+    assert union_boxes(a, b).tolist() == [[0.0, 0.0, 6.0, 5.0]]
+    assert np.isnan(union_boxes(a, np.full((1, 4), np.nan))).all()
