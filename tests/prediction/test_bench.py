@@ -2,6 +2,7 @@ import argparse
 import json
 
 import numpy as np
+import pytest
 import torch
 
 from vlmpc.commands import bench_predictor
@@ -95,6 +96,10 @@ def test_command_writes_json(tmp_path) -> None:
     assert bench_predictor.run(args) == 0
     data = json.loads((tmp_path / "out.json").read_text())
     assert "quality" in data and data["speed"]["rows"][0]["N"] == 2
+    assert "effector_box" not in data["quality"]  # auto: no simulator boxes for this world
+    args.effector_boxes = "segmentation"
+    with pytest.raises(ValueError, match="effector boxes need a RoboDesk store"):
+        bench_predictor.run(args)
 
 
 def test_effector_box_ratio_is_measured_inside_the_given_boxes() -> None:
