@@ -135,8 +135,12 @@ def test_effector_weight_trains_with_boxes_and_refuses_without(tmp_path) -> None
     torch.manual_seed(0)
     with pytest.raises(ValueError, match="built with boxes"):
         Trainer(DMVFNAct(MODEL), NORM, WindowSet(eps), None, cfg)
-    result = Trainer(DMVFNAct(MODEL), NORM, WindowSet(eps, boxes=boxes), None, cfg).run()
+    val = WindowSet(_episodes(1, seed=9), boxes=boxes[:1])
+    trainer = Trainer(DMVFNAct(MODEL), NORM, WindowSet(eps, boxes=boxes), val, cfg)
+    result = trainer.run()
     assert result.step == 3
+    ratio = trainer.validate()["val_effector_ratio"]
+    assert 0 < ratio < 10  # error / true change inside the box, copy-last = 1
     lines = [
         json.loads(line) for line in (tmp_path / "run" / "metrics.jsonl").read_text().splitlines()
     ]

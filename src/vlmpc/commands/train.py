@@ -193,18 +193,24 @@ def run(args: argparse.Namespace) -> int:
             norm = ActionNorm.from_data(np.concatenate([e.actions for e in episodes]), names)
     if norm.dim != dim:
         raise ValueError(f"{args.data} has {dim} action axes but the checkpoint expects {norm.dim}")
-    boxes = None
-    if args.effector_weight > 0:
+    world = str(store.meta.get("world"))
+    boxes, val_boxes = None, None
+    if args.effector_weight > 0 or (world == "robodesk" and val_eps):
         from vlmpc.data.effector import effector_boxes
+        from vlmpc.envs.robodesk import RoboDeskEnv
 
         # projection, not segmentation: ≈ 17k frames would take minutes of renders per run
-        boxes = effector_boxes(
-            [e.states for e in episodes], str(store.meta.get("world")), size, "projection"
-        )
+        with RoboDeskEnv("push_red", image_size=size) as env:
+            if args.effector_weight > 0:
+                boxes = effector_boxes([e.states for e in episodes], world, size, "projection", env)
+            if world == "robodesk" and val_eps:
+                val_boxes = effector_boxes(
+                    [e.states for e in val_eps], world, size, "projection", env
+                )
     train_set = WindowSet(
         episodes, horizon=args.multistep, start_windows=args.start_windows, boxes=boxes
     )
-    val_set = WindowSet(val_eps, horizon=1) if val_eps else None
+    val_set = WindowSet(val_eps, horizon=1, boxes=val_boxes) if val_eps else None
     meta = {
         "data": str(args.data),
         "world": store.meta.get("world"),

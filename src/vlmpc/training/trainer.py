@@ -31,7 +31,7 @@ from vlmpc.data.effector import union_boxes
 from vlmpc.data.windows import ClipBatch, WindowSet
 from vlmpc.prediction.checkpoint import load_checkpoint, save_checkpoint
 from vlmpc.prediction.dmvfn_act import DMVFNAct
-from vlmpc.prediction.metrics import psnr
+from vlmpc.prediction.metrics import box_masks, psnr
 from vlmpc.prediction.normalization import ActionNorm
 from vlmpc.training.losses import LossConfig, prediction_loss
 from vlmpc.training.schedule import WarmupCosine
@@ -266,22 +266,32 @@ class Trainer:
 
     @torch.no_grad()
     def validate(self) -> dict[str, float]:
-        """Horizon-1 PSNR of the model and of copy-last-frame on held-out windows."""
+        """Horizon-1 PSNR of the model and of copy-last-frame on held-out windows, and, when the
+        set carries boxes, the error / true change inside the effector box of O_t ∪ O_{t+1}."""
         if self.val_set is None or len(self.val_set) == 0:
             return {}
         self.model.eval()
         model_psnr, copy_psnr = [], []
+        box_err, box_change = 0.0, 0.0
         for batch in self.val_set.iterate(64, limit=self.cfg.val_windows):
             prev, cur, past, future, targets = batch.to_torch(self.device)
             acts = torch.cat((self.norm.normalize(past), self.norm.normalize(future[:, :1])), 1)
             pred = self.model(prev, cur, acts).final
             model_psnr.append(psnr(pred, targets[:, 0]))
             copy_psnr.append(psnr(cur, targets[:, 0]))
+            if batch.boxes is not None:
+                box = torch.from_numpy(union_boxes(batch.boxes[:, 0], batch.boxes[:, 1]))
+                mask = box_masks(box.to(self.device), pred.shape[-2], pred.shape[-1])[:, None]
+                box_err += float(((pred - targets[:, 0]).abs() * mask).sum())
+                box_change += float(((cur - targets[:, 0]).abs() * mask).sum())
         self.model.train()
-        return {
+        out = {
             "val_psnr": float(torch.cat(model_psnr).mean()),
             "val_psnr_copy": float(torch.cat(copy_psnr).mean()),
         }
+        if box_change > 0:
+            out["val_effector_ratio"] = box_err / box_change
+        return out
 
     def _progress(self) -> float:
         if self.cfg.minutes is not None:
