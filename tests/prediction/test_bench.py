@@ -8,7 +8,7 @@ import torch
 from vlmpc.commands import bench_predictor
 from vlmpc.data.episodes import Episode, EpisodeStore
 from vlmpc.data.windows import WindowSet
-from vlmpc.prediction.bench import count_macs, quality_report, speed_report
+from vlmpc.prediction.bench import count_macs, patch_warp_oracle, quality_report, speed_report
 from vlmpc.prediction.checkpoint import save_checkpoint
 from vlmpc.prediction.dmvfn_act import DMVFNAct, DMVFNActConfig
 from vlmpc.prediction.normalization import ActionNorm
@@ -120,3 +120,15 @@ def test_effector_box_ratio_is_measured_inside_the_given_boxes() -> None:
     assert np.isclose(e["true_change_255"], 210 * 6 / 20, atol=0.5)
     ratio = e["error_over_change"]["dmvfn_act"]
     assert np.isfinite(ratio) and ratio > 0
+    # the square moves 1 px a step: a warp that sees the answer finds it exactly
+    assert e["patch_warp_oracle"]["shift_1px"] < 0.05
+
+
+def test_patch_warp_oracle_recovers_a_rigid_shift_within_its_radius() -> None:
+    gen = torch.Generator().manual_seed(0)
+    cur = torch.rand(1, 3, 16, 16, generator=gen)
+    target = torch.roll(cur, shifts=(2, -1), dims=(2, 3))  # moved 2 px down, 1 px left
+    inner = (slice(None), slice(None), slice(4, 12), slice(4, 12))  # away from the border
+    assert float((patch_warp_oracle(cur, target, 2) - target)[inner].abs().max()) == 0.0
+    # too small a radius cannot find it
+    assert float((patch_warp_oracle(cur, target, 1) - target)[inner].abs().mean()) > 0.05

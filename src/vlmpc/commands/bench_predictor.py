@@ -85,6 +85,9 @@ def _print_quality(q: dict[str, Any]) -> None:
             f"{label} at step 1 ({e['pixels_per_clip']:.0f} px a clip): true change "
             f"{e['true_change_255']:.1f}/255; error / change: {ratios} (copy-last = 1.00)"
         )
+        if "patch_warp_oracle" in e:
+            oracle = ", ".join(f"{k} {v:.2f}" for k, v in e["patch_warp_oracle"].items())
+            print(f"  reference: a 5x5-patch warp that sees the true frame: {oracle}")
 
 
 def _print_speed(s: dict[str, Any]) -> None:

@@ -13,6 +13,9 @@ boxes:
 - "motion_box": the bounding box of every pixel that really changes (|O_{t+1} − O_t| >
   ``change_threshold``), padded by 2 px. It needs no simulator, but in RoboDesk's renders the
   arm's shadows change ≈ 2/3 of the frame, so this box is mostly not the effector.
+
+For reference the effector box also gets `patch_warp_oracle`'s ratio, a warp that sees the true
+next frame, at shifts of up to 1, 2 and 3 px.
 """
 
 from __future__ import annotations
@@ -23,6 +26,7 @@ from typing import Any
 
 import numpy as np
 import torch
+import torch.nn.functional as F
 from torch import nn
 
 from vlmpc.data.effector import union_boxes
@@ -30,7 +34,13 @@ from vlmpc.data.windows import WindowSet
 from vlmpc.prediction.metrics import box_masks, psnr, ssim
 from vlmpc.prediction.rollout import DMVFNActPredictor, autoregressive_rollout
 
-__all__ = ["count_macs", "matmul_gflops", "quality_report", "speed_report"]
+__all__ = [
+    "count_macs",
+    "matmul_gflops",
+    "patch_warp_oracle",
+    "quality_report",
+    "speed_report",
+]
 
 
 @dataclass
@@ -134,6 +144,12 @@ def quality_report(
     if c.effector is not None:
         inside = box_masks(c.effector.to(truth.dtype), truth.shape[-2], truth.shape[-1])
         boxes["effector_box"] = _box_ratios(videos, c.cur, truth, inside)
+        change = _in_box((c.cur - truth).abs(), inside)
+        boxes["effector_box"]["patch_warp_oracle"] = {
+            f"shift_{r}px": _in_box((patch_warp_oracle(c.cur, truth, r) - truth).abs(), inside)
+            / change
+            for r in (1, 2, 3)
+        }
     return {
         "clips": int(c.prev.shape[0]),
         "horizon": int(c.targets.shape[1]),
@@ -146,6 +162,30 @@ def quality_report(
         },
         **boxes,
     }
+
+
+def patch_warp_oracle(
+    cur: torch.Tensor, target: torch.Tensor, radius: int, patch: int = 5
+) -> torch.Tensor:
+    """O_t warped, pixel by pixel, by the integer shift within ±``radius`` whose ``patch`` ×
+    ``patch`` neighbourhood best matches the true O_{t+1}: a reference for how far a locally
+    rigid warp of the last frame can go (it sees the answer). (B, 3, H, W) in and out."""
+    h, w = cur.shape[-2:]
+    padded = F.pad(cur, (radius,) * 4, mode="replicate")
+    best_err: torch.Tensor | None = None
+    best = cur
+    for dy in range(-radius, radius + 1):
+        for dx in range(-radius, radius + 1):
+            shifted = padded[..., radius + dy : radius + dy + h, radius + dx : radius + dx + w]
+            err = (shifted - target).abs().mean(dim=1, keepdim=True)
+            err = F.avg_pool2d(err, patch, 1, patch // 2, count_include_pad=False)
+            if best_err is None:
+                best_err, best = err, shifted
+                continue
+            better = err < best_err
+            best_err = torch.where(better, err, best_err)
+            best = torch.where(better, shifted, best)
+    return best
 
 
 def _box_ratios(
