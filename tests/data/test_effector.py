@@ -60,3 +60,11 @@ def test_union_boxes() -> None:
     b = np.array([[2.0, 0.0, 6.0, 3.0]])
     assert union_boxes(a, b).tolist() == [[0.0, 0.0, 6.0, 5.0]]
     assert np.isnan(union_boxes(a, np.full((1, 4), np.nan))).all()
+
+
+def test_builds_its_own_env_when_none_is_given(recorded) -> None:
+    env, states, _ = recorded
+    own = effector_boxes(states[:1], "robodesk", 64, "projection")
+    np.testing.assert_allclose(
+        own[0], effector_boxes(states[:1], "robodesk", 64, "projection", env)[0]
+    )

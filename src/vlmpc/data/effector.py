@@ -50,7 +50,8 @@ def effector_boxes(
         world: the store's world; only "robodesk" is supported.
         image_size: side of the frames the boxes are for.
         source: "segmentation" or "projection" (see the module docstring).
-        env: a `RoboDeskEnv` to reuse (built here when None; it is left open for the caller).
+        env: a `RoboDeskEnv` rendering ``image_size`` frames to reuse; when None one is built
+            and closed here.
     """
     if world != "robodesk":
         raise ValueError(f"effector boxes need a RoboDesk store; this one is world {world!r}")
@@ -64,7 +65,14 @@ def effector_boxes(
     if env is None:
         from vlmpc.envs.robodesk import RoboDeskEnv
 
-        env = RoboDeskEnv("push_red", image_size=image_size)
+        with RoboDeskEnv("push_red", image_size=image_size) as own:
+            return _boxes(states, image_size, source, own)
+    return _boxes(states, image_size, source, env)
+
+
+def _boxes(
+    states: Sequence[np.ndarray], image_size: int, source: str, env: Any
+) -> list[np.ndarray]:
     if env.image_size != image_size:
         raise ValueError(f"env renders {env.image_size} px frames, the boxes are for {image_size}")
     if source == "projection":
