@@ -50,8 +50,8 @@ def effector_boxes(
         world: the store's world; only "robodesk" is supported.
         image_size: side of the frames the boxes are for.
         source: "segmentation" or "projection" (see the module docstring).
-        env: a `RoboDeskEnv` rendering ``image_size`` frames to reuse; when None one is built
-            and closed here.
+        env: a `RoboDeskEnv` rendering ``image_size`` frames to reuse (segmentation overwrites
+            its physics state); when None one is built and closed here.
     """
     if world != "robodesk":
         raise ValueError(f"effector boxes need a RoboDesk store; this one is world {world!r}")
