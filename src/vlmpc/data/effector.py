@@ -10,7 +10,8 @@ store the world's state with every frame, so the box comes from the simulator, t
 - ``"projection"``: the effector's point through the camera and a square around it: no render
   (≈ 17k training frames in well under a second), but it ignores the arm's pose.
 
-RoboDesk only for now: the board's recorded state does not hold the pusher's full pose.
+RoboDesk only for now; the board records its full simulator state too (`BoardEnv.set_state`),
+so it could follow.
 Boxes are (F, 4) float arrays ``x1, y1, x2, y2`` in pixels of the ``image_size`` frame; a frame
 whose effector is out of view is a row of NaN.
 """
