@@ -2,6 +2,7 @@ import numpy as np
 import pytest
 
 from vlmpc.data.effector import effector_boxes, union_boxes
+from vlmpc.envs.board import BoardEnv
 from vlmpc.envs.robodesk import RoboDeskEnv
 
 
@@ -45,8 +46,8 @@ def test_projection_boxes_sit_on_the_effector(recorded) -> None:
 
 def test_bad_input(recorded) -> None:
     env, states, _ = recorded
-    with pytest.raises(ValueError, match="RoboDesk store; this one is world 'board'"):
-        effector_boxes(states, "board", 64, env=env)
+    with pytest.raises(ValueError, match="this one is 'toy'"):
+        effector_boxes(states, "toy", 64, env=env)
     with pytest.raises(ValueError, match="source must be one of"):
         effector_boxes(states, "robodesk", 64, "depth", env=env)
     with pytest.raises(ValueError, match=r"must be \(L\+1, 76\)"):
@@ -68,3 +69,20 @@ def test_builds_its_own_env_when_none_is_given(recorded) -> None:
     np.testing.assert_allclose(
         own[0], effector_boxes(states[:1], "robodesk", 64, "projection", env)[0]
     )
+
+
+def test_board_boxes_restore_the_recorded_frames() -> None:
+    states, live = [], []
+    with BoardEnv(image_size=64) as env:
+        obs = env.reset(seed=4)
+        rng = np.random.default_rng(0)
+        for _ in range(4):
+            states.append(obs.state)
+            live.append(env.boxes(source="segmentation")["end_effector"])
+            obs = env.step(rng.uniform(-0.1, 0.1, size=2)).observation
+    want = np.array([[b.x1, b.y1, b.x2, b.y2] for b in live])
+    seg = effector_boxes([np.stack(states)], "board", 64, "segmentation")[0]
+    np.testing.assert_allclose(seg, want, atol=1e-6)
+    proj = effector_boxes([np.stack(states)], "board", 64, "projection")[0]
+    assert np.abs(proj - want).max() < 2.0  # vertices through the camera vs visible pixels
+    assert not np.allclose(seg[0], seg[-1])  # the effector moved

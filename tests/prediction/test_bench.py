@@ -98,7 +98,7 @@ def test_command_writes_json(tmp_path) -> None:
     assert "quality" in data and data["speed"]["rows"][0]["N"] == 2
     assert "effector_box" not in data["quality"]  # auto: no simulator boxes for this world
     args.effector_boxes = "segmentation"
-    with pytest.raises(ValueError, match="effector boxes need a RoboDesk store"):
+    with pytest.raises(ValueError, match="effector boxes need a store of world"):
         bench_predictor.run(args)
 
 

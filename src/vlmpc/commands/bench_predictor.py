@@ -46,7 +46,7 @@ def add_arguments(p: argparse.ArgumentParser) -> None:
         "--effector-boxes",
         default="auto",
         choices=["auto", "segmentation", "projection", "none"],
-        help="where the end-effector box comes from (auto: segmentation for RoboDesk stores)",
+        help="source of the end-effector box (auto: segmentation for RoboDesk and board stores)",
     )
     p.add_argument("--run-all-blocks", action="store_true", help="ignore the router")
     p.add_argument("--threads", type=int, default=2, help="torch.set_num_threads")
@@ -111,6 +111,7 @@ def run(args: argparse.Namespace) -> int:
     os.environ.setdefault("OMP_WAIT_POLICY", "PASSIVE")
     import torch
 
+    from vlmpc.data.effector import WORLDS, effector_boxes
     from vlmpc.data.episodes import EpisodeStore
     from vlmpc.data.windows import WindowSet, load_episodes
     from vlmpc.prediction.bench import quality_report, speed_report
@@ -144,10 +145,8 @@ def run(args: argparse.Namespace) -> int:
         world = store.meta.get("world")
         source = args.effector_boxes
         if source == "auto":
-            source = "segmentation" if world == "robodesk" else "none"
+            source = "segmentation" if world in WORLDS else "none"
         if source != "none":
-            from vlmpc.data.effector import effector_boxes
-
             size = int(val_eps[0].frames.shape[1])
             boxes = effector_boxes([e.states for e in val_eps], str(world), size, source)
         clips = WindowSet(val_eps, horizon=args.horizon, boxes=boxes)

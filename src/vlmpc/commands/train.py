@@ -84,7 +84,7 @@ def add_arguments(p: argparse.ArgumentParser) -> None:
         "--effector-weight",
         type=float,
         default=0.0,
-        help="weight of an L1 term inside the end-effector box (RoboDesk stores; default 0)",
+        help="weight of an L1 term inside the end-effector box (RoboDesk, board; default 0)",
     )
     opt.add_argument("--augment", action="store_true", help="photometric jitter (off by default)")
     opt.add_argument("--seed", type=int, default=0)
@@ -105,6 +105,7 @@ def run(args: argparse.Namespace) -> int:
     import numpy as np
     import torch
 
+    from vlmpc.data.effector import WORLDS, effector_boxes
     from vlmpc.data.episodes import EpisodeStore
     from vlmpc.data.windows import WindowSet, load_episodes
     from vlmpc.prediction.checkpoint import load_checkpoint
@@ -195,18 +196,12 @@ def run(args: argparse.Namespace) -> int:
         raise ValueError(f"{args.data} has {dim} action axes but the checkpoint expects {norm.dim}")
     world = str(store.meta.get("world"))
     boxes, val_boxes = None, None
-    if args.effector_weight > 0 or (world == "robodesk" and val_eps):
-        from vlmpc.data.effector import effector_boxes
-        from vlmpc.envs.robodesk import RoboDeskEnv
-
+    if args.effector_weight > 0 or world in WORLDS:
         # projection, not segmentation: ≈ 17k frames would take minutes of renders per run
-        with RoboDeskEnv("push_red", image_size=size) as env:
-            if args.effector_weight > 0:
-                boxes = effector_boxes([e.states for e in episodes], world, size, "projection", env)
-            if world == "robodesk" and val_eps:
-                val_boxes = effector_boxes(
-                    [e.states for e in val_eps], world, size, "projection", env
-                )
+        if args.effector_weight > 0:
+            boxes = effector_boxes([e.states for e in episodes], world, size, "projection")
+        if world in WORLDS and val_eps:
+            val_boxes = effector_boxes([e.states for e in val_eps], world, size, "projection")
     train_set = WindowSet(
         episodes, horizon=args.multistep, start_windows=args.start_windows, boxes=boxes
     )

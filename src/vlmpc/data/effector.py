@@ -5,13 +5,14 @@ weight (`vlmpc.training.losses`) need to know where the end effector is in each 
 store the world's state with every frame, so the box comes from the simulator, two ways:
 
 - ``"segmentation"``: restore the state and box the effector's visible pixels in a segmentation
-  render: the same box the tracker and the oracle φ_C give (≈ 25 ms a frame on the project's
-  2-core machine);
-- ``"projection"``: the effector's point through the camera and a square around it: no render
-  (≈ 17k training frames in well under a second), but it ignores the arm's pose.
+  render: the same box the tracker and the oracle φ_C give (RoboDesk: ≈ 25 ms a frame on the
+  project's 2-core machine);
+- ``"projection"``: no render. RoboDesk: the effector's point through the camera and a square
+  around it (≈ 17k training frames in well under a second; it ignores the arm's pose). Board:
+  the effector cylinder's vertices through the camera (`BoardEnv.boxes`), exact but for
+  occlusion.
 
-RoboDesk only for now; the board records its full simulator state too (`BoardEnv.set_state`),
-so it could follow.
+Worlds: "robodesk" (76-D VP² states) and "board" (its full simulator state, `BoardEnv.get_state`).
 Boxes are (F, 4) float arrays ``x1, y1, x2, y2`` in pixels of the ``image_size`` frame; a frame
 whose effector is out of view is a row of NaN.
 """
@@ -23,9 +24,10 @@ from typing import Any
 
 import numpy as np
 
-__all__ = ["PROJECTION_HALF", "SOURCES", "effector_boxes", "union_boxes"]
+__all__ = ["PROJECTION_HALF", "SOURCES", "WORLDS", "effector_boxes", "union_boxes"]
 
 SOURCES = ("segmentation", "projection")
+WORLDS = ("robodesk", "board")
 # Half side of the projected square, a fraction of the image side: 8 px at 64, about the
 # extent of the hand and fingers that segmentation boxes give at 64 px (≈ 13 × 13 px).
 PROJECTION_HALF = 0.125
@@ -48,49 +50,58 @@ def effector_boxes(
 
     Args:
         states: one (L+1, S) array per episode.
-        world: the store's world; only "robodesk" is supported.
+        world: the store's world, "robodesk" or "board".
         image_size: side of the frames the boxes are for.
         source: "segmentation" or "projection" (see the module docstring).
-        env: a `RoboDeskEnv` rendering ``image_size`` frames to reuse (segmentation overwrites
-            its physics state); when None one is built and closed here.
+        env: an env of that world rendering ``image_size`` frames to reuse (its physics state
+            is overwritten); when None one is built and closed here.
     """
-    if world != "robodesk":
-        raise ValueError(f"effector boxes need a RoboDesk store; this one is world {world!r}")
+    if world not in WORLDS:
+        raise ValueError(f"effector boxes need a store of world {WORLDS}; this one is {world!r}")
     if source not in SOURCES:
         raise ValueError(f"source must be one of {SOURCES}, got {source!r}")
-    for k, s in enumerate(states):
-        if s.ndim != 2 or s.shape[1] != _VP2_STATE_DIM:
-            raise ValueError(
-                f"episode {k}: RoboDesk states must be (L+1, {_VP2_STATE_DIM}), got {s.shape}"
-            )
+    if world == "robodesk":
+        for k, s in enumerate(states):
+            if s.ndim != 2 or s.shape[1] != _VP2_STATE_DIM:
+                raise ValueError(
+                    f"episode {k}: RoboDesk states must be (L+1, {_VP2_STATE_DIM}), got {s.shape}"
+                )
     if env is None:
-        from vlmpc.envs.robodesk import RoboDeskEnv
+        if world == "robodesk":
+            from vlmpc.envs.robodesk import RoboDeskEnv
 
-        with RoboDeskEnv("push_red", image_size=image_size) as own:
-            return _boxes(states, image_size, source, own)
-    return _boxes(states, image_size, source, env)
+            with RoboDeskEnv("push_red", image_size=image_size) as own:
+                return _boxes(states, world, image_size, source, own)
+        from vlmpc.envs.board import BoardEnv
+
+        with BoardEnv(image_size=image_size, boxes=False) as board:
+            return _boxes(states, world, image_size, source, board)
+    return _boxes(states, world, image_size, source, env)
 
 
 def _boxes(
-    states: Sequence[np.ndarray], image_size: int, source: str, env: Any
+    states: Sequence[np.ndarray], world: str, image_size: int, source: str, env: Any
 ) -> list[np.ndarray]:
     if env.image_size != image_size:
         raise ValueError(f"env renders {env.image_size} px frames, the boxes are for {image_size}")
-    if source == "projection":
+    if world == "robodesk" and source == "projection":
         half = PROJECTION_HALF * image_size
         out = []
         for s in states:
             uv = env.project(s[:, -3:])  # the IK site, the last 3 entries of the VP² state
             out.append(np.concatenate([uv - half, uv + half], axis=1).clip(0, image_size))
         return out
-    qpos = env.physics.data.qpos
     out = []
     for s in states:
         rows = np.full((s.shape[0], 4), np.nan)
         for i, state in enumerate(s):
-            qpos[:] = _robodesk_qpos(state)
-            env.physics.forward()
-            box = env.boxes().get("end_effector")
+            if world == "robodesk":
+                env.physics.data.qpos[:] = _robodesk_qpos(state)
+                env.physics.forward()
+                box = env.boxes().get("end_effector")
+            else:
+                env.set_state(state)
+                box = env.boxes(source=source).get("end_effector")
             if box is not None:
                 rows[i] = (box.x1, box.y1, box.x2, box.y2)
         out.append(rows)
