@@ -195,13 +195,12 @@ def run(args: argparse.Namespace) -> int:
     if norm.dim != dim:
         raise ValueError(f"{args.data} has {dim} action axes but the checkpoint expects {norm.dim}")
     world = str(store.meta.get("world"))
+    # projection, not segmentation: ≈ 17k frames would take minutes of renders per run
     boxes, val_boxes = None, None
-    if args.effector_weight > 0 or world in WORLDS:
-        # projection, not segmentation: ≈ 17k frames would take minutes of renders per run
-        if args.effector_weight > 0:
-            boxes = effector_boxes([e.states for e in episodes], world, size, "projection")
-        if world in WORLDS and val_eps:
-            val_boxes = effector_boxes([e.states for e in val_eps], world, size, "projection")
+    if args.effector_weight > 0:
+        boxes = effector_boxes([e.states for e in episodes], world, size, "projection")
+    if world in WORLDS and val_eps:
+        val_boxes = effector_boxes([e.states for e in val_eps], world, size, "projection")
     train_set = WindowSet(
         episodes, horizon=args.multistep, start_windows=args.start_windows, boxes=boxes
     )

@@ -9,7 +9,7 @@ Error where the arm acts, at horizon 1, as a ratio = mean |Ô_{t+1} − O_{t+1}|
 boxes:
 
 - "effector_box": the end effector's own box in O_t ∪ O_{t+1}, when the clips carry boxes from
-  the simulator (`vlmpc.data.effector`; RoboDesk);
+  the simulator (`vlmpc.data.effector`; RoboDesk and the board);
 - "motion_box": the bounding box of every pixel that really changes (|O_{t+1} − O_t| >
   ``change_threshold``), padded by 2 px. It needs no simulator, but in RoboDesk's renders the
   arm's shadows change ≈ 2/3 of the frame, so this box is mostly not the effector.
