@@ -21,6 +21,7 @@ def _inputs(batch: int, cfg: DMVFNActConfig, seed: int = 0):
         {"film": False, "rgb_head": False},
         {"film": True, "rgb_head": True},
         {"use_router": True},
+        {"rgb_full_res_width": 8},
     ],
 )
 def test_shapes_and_range(switches: dict) -> None:
@@ -80,6 +81,8 @@ def test_router_gates_are_per_sample_at_inference() -> None:
         ({"image_size": 40}, "image_size"),
         ({"action_dim": 0}, "action_dim"),
         ({"scales": (4, 3)}, "base_widths|scales"),
+        ({"rgb_full_res_width": 2}, "rgb_full_res_width"),
+        ({"rgb_full_res_width": 8, "rgb_head": False}, "needs rgb_head"),
     ],
 )
 def test_config_validation(kwargs: dict, match: str) -> None:
@@ -94,3 +97,18 @@ def test_config_round_trip_and_loss_weights() -> None:
         DMVFNActConfig.from_dict({**cfg.to_dict(), "bogus": 1})
     w = block_loss_weights(9)
     assert w[-1] == 1.0 and abs(w[0] - 0.8**8) < 1e-12
+
+
+def test_full_resolution_stage_can_change_single_pixels() -> None:
+    """The H/2 head draws 2 x 2-correlated corrections; the full-res stage acts per pixel."""
+    cfg = DMVFNActConfig(**SMALL, rgb_full_res_width=8)
+    torch.manual_seed(0)
+    model = DMVFNAct(cfg).eval()
+    assert model.rgb is not None and model.rgb.full is not None
+    prev, cur, acts = _inputs(1, cfg)
+    with torch.no_grad():
+        before = model(prev, cur, acts).final
+        for p in model.rgb.full.parameters():
+            p.add_(0.1 * torch.randn_like(p))
+        after = model(prev, cur, acts).final
+    assert float((after - before).abs().max()) > 1e-3

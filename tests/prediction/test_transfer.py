@@ -14,7 +14,7 @@ from vlmpc.data.episodes import Episode, EpisodeStore
 from vlmpc.prediction.checkpoint import load_checkpoint, save_checkpoint
 from vlmpc.prediction.dmvfn_act import DMVFNAct, DMVFNActConfig
 from vlmpc.prediction.normalization import ActionNorm
-from vlmpc.prediction.transfer import action_mapping, remap_actions
+from vlmpc.prediction.transfer import action_mapping, grow, remap_actions
 
 DESK = ("dx", "dy", "dz", "wrist", "grip")
 BOARD = ("dx", "dy")
@@ -94,6 +94,20 @@ def _board_store(root: Path, episodes: int = 3) -> None:
         )
 
 
+def test_grown_network_starts_where_the_source_was() -> None:
+    source = _model()
+    grown = grow(source, rgb_full_res_width=8)
+    assert grown.config.rgb_full_res_width == 8
+    assert grown.num_parameters() > source.num_parameters()
+    gen = torch.Generator().manual_seed(1)
+    prev, cur = torch.rand(2, 3, 32, 32, generator=gen), torch.rand(2, 3, 32, 32, generator=gen)
+    acts = torch.rand(2, 3, 5, generator=gen) * 2 - 1
+    with torch.no_grad():
+        assert torch.allclose(grown(prev, cur, acts).final, source(prev, cur, acts).final)
+    with pytest.raises(ValueError, match="only add layers"):
+        grow(source, width=0.3)
+
+
 def test_train_init_from_a_robodesk_checkpoint_loads_with_the_mapping(tmp_path: Path) -> None:
     desk = tmp_path / "desk"
     save_checkpoint(desk, _model(), ActionNorm((0.0,) * 5, (1.0,) * 5, names=DESK), step=7)
@@ -110,3 +124,18 @@ def test_train_init_from_a_robodesk_checkpoint_loads_with_the_mapping(tmp_path: 
     assert ckpt.action_norm.scale == pytest.approx((0.1, 0.1))  # the board's own bounds
     assert ckpt.meta["action_mapping"] == {"dx": "dx", "dy": "dy"}
     assert json.loads((out / "config.json").read_text())["meta"]["init"] == str(desk)
+
+
+def test_train_init_grows_the_network_by_the_full_resolution_stage(tmp_path: Path) -> None:
+    board = tmp_path / "board"
+    _board_store(board)
+    source = tmp_path / "source"
+    save_checkpoint(source, _model(dim=2), ActionNorm((0.0,) * 2, (0.1,) * 2, names=BOARD), step=3)
+    out = tmp_path / "grown"
+    code = main(
+        ["train", "--data", str(board), "--init", str(source), "--rgb-full-res-width", "8",
+         "--out", str(out), "--steps", "1", "--batch", "2", "--warmup", "1", "--val-fraction",
+         "0", "--threads", "1", "--no-progress"]
+    )  # fmt: skip
+    assert code == 0
+    assert load_checkpoint(out).config.rgb_full_res_width == 8

@@ -54,6 +54,13 @@ def add_arguments(p: argparse.ArgumentParser) -> None:
     model.add_argument("--no-film", action="store_true", help="no FiLM action conditioning")
     model.add_argument("--no-rgb-head", action="store_true", help="no RGB synthesis head")
     model.add_argument(
+        "--rgb-full-res-width",
+        type=int,
+        default=None,
+        help="channels of the RGB head's full-resolution stage (default none); with --init it "
+        "grows the initial network by that stage",
+    )
+    model.add_argument(
         "--init",
         type=Path,
         default=None,
@@ -174,6 +181,12 @@ def run(args: argparse.Namespace) -> int:
             )
         else:
             print(f"initialised from {args.init} (step {ckpt.step})")
+        full_res = args.rgb_full_res_width
+        if full_res is not None and full_res != model.config.rgb_full_res_width:
+            from vlmpc.prediction.transfer import grow
+
+            model = grow(model, rgb_full_res_width=full_res).to(args.device)
+            print(f"grown by an RGB full-resolution stage of {full_res} channels")
     else:
         model = DMVFNAct(
             DMVFNActConfig(
@@ -183,6 +196,7 @@ def run(args: argparse.Namespace) -> int:
                 use_router=args.router,
                 film=not args.no_film,
                 rgb_head=not args.no_rgb_head,
+                rgb_full_res_width=args.rgb_full_res_width or 0,
             )
         )
     if norm is None:

@@ -14,7 +14,9 @@ paper's network):
 - ``film``: each block's coarse features are also scaled and shifted by a linear map of the action
   vector (zero-initialised, so it starts as the identity);
 - ``rgb_head``: a small residual synthesis head after the last block, able to draw colours that
-  warping cannot (zero-initialised output layer, so it starts as pure warping);
+  warping cannot (zero-initialised output layer, so it starts as pure warping). Everything
+  before it works at H/2 at most; ``rgb_full_res_width`` > 0 adds two convolutions at full
+  resolution after it (zero-initialised output too, so a grown network starts where it was);
 - ``use_router``: DMVFN's routing module; per-sample Bernoulli gates with a straight-through
   gradient in training, deterministic per-sample gates (p > 0.5) at inference.
 """
@@ -52,6 +54,7 @@ class DMVFNActConfig:
         film: FiLM of each block's coarse features from the action vector.
         rgb_head: residual RGB synthesis head after the last block.
         rgb_head_width: channels of the RGB head.
+        rgb_full_res_width: channels of the RGB head's full-resolution stage (0 = none).
         router_target: expected number of active blocks (DMVFN normalises gates to sum 4.5).
     """
 
@@ -64,6 +67,7 @@ class DMVFNActConfig:
     film: bool = True
     rgb_head: bool = True
     rgb_head_width: int = 32
+    rgb_full_res_width: int = 0
     router_target: float = 4.5
 
     def __post_init__(self) -> None:
@@ -86,6 +90,12 @@ class DMVFNActConfig:
             )
         if not 4 <= self.rgb_head_width <= 256:
             raise ValueError(f"rgb_head_width must be in [4, 256], got {self.rgb_head_width}")
+        if not (self.rgb_full_res_width == 0 or 4 <= self.rgb_full_res_width <= 128):
+            raise ValueError(
+                f"rgb_full_res_width must be 0 or in [4, 128], got {self.rgb_full_res_width}"
+            )
+        if self.rgb_full_res_width and not self.rgb_head:
+            raise ValueError("rgb_full_res_width needs rgb_head")
         if not 0 < self.router_target <= len(self.scales):
             raise ValueError(
                 f"router_target must be in (0, {len(self.scales)}], got {self.router_target}"
@@ -142,6 +152,12 @@ class DMVFNOutput:
 
 def _conv(cin: int, cout: int, stride: int = 1) -> nn.Sequential:
     return nn.Sequential(nn.Conv2d(cin, cout, 3, stride, 1), nn.PReLU(cout))
+
+
+def _zero(layer: nn.Conv2d | nn.ConvTranspose2d) -> None:
+    nn.init.zeros_(layer.weight)
+    if layer.bias is not None:
+        nn.init.zeros_(layer.bias)
 
 
 def _planes(actions: torch.Tensor, height: int, width: int) -> torch.Tensor:
@@ -214,17 +230,26 @@ class Router(nn.Module):
 
 
 class RGBHead(nn.Module):
-    """Residual synthesis: adds a learned RGB correction to the warped prediction."""
+    """Residual synthesis: adds a learned RGB correction to the warped prediction.
 
-    def __init__(self, action_planes: int, width: int):
+    A correction at H/2 (upsampled by a transposed conv), then optionally a second one computed
+    at full resolution from the first's result, for detail finer than two pixels.
+    """
+
+    def __init__(self, action_planes: int, width: int, full_res_width: int = 0):
         super().__init__()
         cin = 3 + 3 + 1 + _FLOW_CHANNELS + action_planes  # merged, O_t, mask, flow, actions
         self.down = _conv(cin, width, 2)
         self.body = nn.Sequential(_conv(width, width), _conv(width, width))
         self.up = nn.ConvTranspose2d(width, 3, 4, 2, 1)
-        nn.init.zeros_(self.up.weight)
-        if self.up.bias is not None:
-            nn.init.zeros_(self.up.bias)
+        _zero(self.up)
+        self.full: nn.Sequential | None = None
+        if full_res_width:
+            out = nn.Conv2d(full_res_width, 3, 3, 1, 1)
+            _zero(out)
+            self.full = nn.Sequential(
+                _conv(3 + cin, full_res_width), _conv(full_res_width, full_res_width), out
+            )
 
     def forward(
         self,
@@ -238,7 +263,10 @@ class RGBHead(nn.Module):
         x = torch.cat((merged, cur, mask, flow, _planes(actions, height, width)), dim=1)
         feat = self.down(x)
         feat = self.body(feat) + feat
-        return (merged + self.up(feat)).clamp(0.0, 1.0)
+        out = merged + self.up(feat)
+        if self.full is not None:
+            out = out + self.full(torch.cat((out, x), dim=1))
+        return out.clamp(0.0, 1.0)
 
 
 class DMVFNAct(nn.Module):
@@ -253,7 +281,11 @@ class DMVFNAct(nn.Module):
             for w, s in zip(config.widths, config.scales, strict=True)
         )
         self.router = Router(config.num_blocks, config.router_target) if config.use_router else None
-        self.rgb = RGBHead(config.action_planes, config.rgb_head_width) if config.rgb_head else None
+        self.rgb = (
+            RGBHead(config.action_planes, config.rgb_head_width, config.rgb_full_res_width)
+            if config.rgb_head
+            else None
+        )
 
     def gates(
         self, prev: torch.Tensor, cur: torch.Tensor, generator: torch.Generator | None = None

@@ -19,18 +19,23 @@ RoboDesk's normalised dx, dy). Caveat: the dropped RoboDesk grip was ±1 in its 
 so its implicit 0 is a value the source never saw; adaptation absorbs it.
 
 The convolutions are size-agnostic, so ``image_size`` may change too (it is only validated).
+
+`grow` adds layers to a trained network (e.g. the RGB head's full-resolution stage): every
+tensor it shares with the source is copied, and the new layers' zero-initialised outputs make
+the grown network compute what the source computed (tested).
 """
 
 from __future__ import annotations
 
 from collections.abc import Sequence
 from dataclasses import replace
+from typing import Any
 
 import torch
 
 from vlmpc.prediction.dmvfn_act import NUM_ACTION_SLOTS, DMVFNAct
 
-__all__ = ["action_mapping", "remap_actions"]
+__all__ = ["action_mapping", "grow", "remap_actions"]
 
 
 def action_mapping(source: Sequence[str], target: Sequence[str]) -> dict[str, str | None]:
@@ -107,3 +112,26 @@ def remap_actions(
             raise ValueError(f"unexpected shape change of {key}: {source.shape} -> {target.shape}")
     net.load_state_dict(new_state, strict=True)
     return net.eval(), mapping
+
+
+def grow(model: DMVFNAct, **changes: Any) -> DMVFNAct:
+    """A copy of ``model`` with ``DMVFNActConfig`` fields ``changes`` that only add layers.
+
+    Raises ValueError if a changed field would reshape or drop one of the source's tensors.
+    Returns the network on the CPU in eval mode.
+    """
+    net = DMVFNAct(replace(model.config, **changes))
+    old_state = {k: v.detach().to("cpu") for k, v in model.state_dict().items()}
+    new_state = net.state_dict()
+    dropped = sorted(set(old_state) - set(new_state))
+    reshaped = sorted(
+        k for k in old_state if k in new_state and old_state[k].shape != new_state[k].shape
+    )
+    if dropped or reshaped:
+        raise ValueError(
+            f"grow({changes}) must only add layers; it drops {dropped[:3]} and reshapes "
+            f"{reshaped[:3]}"
+        )
+    new_state.update({k: v.clone() for k, v in old_state.items()})
+    net.load_state_dict(new_state, strict=True)
+    return net.eval()
