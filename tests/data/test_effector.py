@@ -1,7 +1,7 @@
 import numpy as np
 import pytest
 
-from vlmpc.data.effector import effector_boxes, union_boxes
+from vlmpc.data.effector import effector_boxes, effector_coverage, union_boxes
 from vlmpc.envs.board import BoardEnv
 from vlmpc.envs.robodesk import RoboDeskEnv
 
@@ -32,6 +32,20 @@ def test_segmentation_boxes_restore_the_recorded_frames(recorded) -> None:
     for got, want in zip(boxes, live, strict=True):
         np.testing.assert_allclose(got, want, atol=1e-6)
     assert not np.allclose(boxes[0][0], boxes[0][-1])  # the arm moved
+
+
+def test_coverage_lies_inside_the_segmentation_box(recorded) -> None:
+    env, states, live = recorded
+    maps = effector_coverage(states, "robodesk", 64, env=env)
+    assert [m.shape for m in maps] == [(4, 64, 64), (4, 64, 64)]
+    for frames, boxes in zip(maps, live, strict=True):
+        assert frames.min() >= 0.0 and frames.max() <= 1.0
+        for cov, (x1, y1, x2, y2) in zip(frames, boxes, strict=True):
+            ys, xs = np.nonzero(cov > 0)
+            assert xs.min() >= np.floor(x1) and xs.max() < np.ceil(x2)
+            assert ys.min() >= np.floor(y1) and ys.max() < np.ceil(y2)
+            assert (cov > 0.5).sum() >= 10  # the hand and fingers, not a speck
+    assert not np.allclose(maps[0][0], maps[0][-1])  # the arm moved
 
 
 def test_projection_boxes_sit_on_the_effector(recorded) -> None:
@@ -83,6 +97,10 @@ def test_board_boxes_restore_the_recorded_frames() -> None:
     want = np.array([[b.x1, b.y1, b.x2, b.y2] for b in live])
     seg = effector_boxes([np.stack(states)], "board", 64, "segmentation")[0]
     np.testing.assert_allclose(seg, want, atol=1e-6)
+    cov = effector_coverage([np.stack(states)], "board", 64)[0]
+    for c, (x1, y1, x2, y2) in zip(cov, seg, strict=True):
+        ys, xs = np.nonzero(c)
+        assert (xs.min(), ys.min(), xs.max() + 1, ys.max() + 1) == (x1, y1, x2, y2)
     proj = effector_boxes([np.stack(states)], "board", 64, "projection")[0]
     assert np.abs(proj - want).max() < 2.0  # vertices through the camera vs visible pixels
     assert not np.allclose(seg[0], seg[-1])  # the effector moved

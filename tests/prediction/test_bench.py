@@ -124,6 +124,34 @@ def test_effector_box_ratio_is_measured_inside_the_given_boxes() -> None:
     assert e["patch_warp_oracle"]["shift_1px"] < 0.05
 
 
+def test_effector_box_parts_partition_the_box_by_coverage() -> None:
+    torch.manual_seed(0)
+    pred = DMVFNActPredictor(DMVFNAct(CFG), NORM)
+    rng = np.random.default_rng(0)
+    eps = [_episode(rng) for _ in range(2)]
+    # the moving square is the "effector": rows 4+k..6+k, columns 5..7; its box pads it by 1
+    boxes = [np.array([[4.0, 3.0 + k, 9.0, 8.0 + k] for k in range(7)]) for _ in eps]
+    coverage = []
+    for ep in eps:
+        cov = np.zeros(ep.frames.shape[:3], np.float32)
+        for k in range(cov.shape[0]):
+            cov[k, 4 + k : 7 + k, 5:8] = 1.0
+        coverage.append(cov)
+    clips = WindowSet(eps, horizon=1, boxes=boxes, coverage=coverage)
+    q = quality_report(pred, clips, max_clips=len(clips))
+    parts = q["effector_box_parts"]
+    # O_t ∪ O_{t+1} box: 5 columns x 6 rows; the square in both frames: 2 rows x 3 columns,
+    # enters 1 row, leaves 1 row, ring: the rest of the box within 1 px (all of it here)
+    pixels = {k: v["pixels_per_clip"] for k, v in parts.items()}
+    assert pixels == {"effector_both": 6, "entering": 3, "leaving": 3, "edge_ring": 18, "rest": 0}
+    assert sum(pixels.values()) == q["effector_box"]["pixels_per_clip"]
+    assert parts["effector_both"]["true_change_255"] == 0.0  # a flat square moving on itself
+    assert np.isclose(parts["entering"]["true_change_255"], 210, atol=0.5)
+    assert np.isclose(parts["leaving"]["true_change_255"], 210, atol=0.5)
+    shares = [v["share_of_error"] for v in parts.values() if np.isfinite(v["share_of_error"])]
+    assert np.isclose(sum(shares), 1.0)
+
+
 def test_patch_warp_oracle_recovers_a_rigid_shift_within_its_radius() -> None:
     gen = torch.Generator().manual_seed(0)
     cur = torch.rand(1, 3, 16, 16, generator=gen)
@@ -132,3 +160,19 @@ def test_patch_warp_oracle_recovers_a_rigid_shift_within_its_radius() -> None:
     assert float((patch_warp_oracle(cur, target, 2) - target)[inner].abs().max()) == 0.0
     # too small a radius cannot find it
     assert float((patch_warp_oracle(cur, target, 1) - target)[inner].abs().mean()) > 0.05
+
+
+def test_error_parts_need_simulator_boxes(tmp_path) -> None:
+    store = EpisodeStore(tmp_path / "data", meta={"world": "toy", "image_size": 16})
+    rng = np.random.default_rng(1)
+    for k in range(30):
+        store.write(k, _episode(rng))
+    save_checkpoint(tmp_path / "ck", DMVFNAct(CFG), NORM)
+    parser = argparse.ArgumentParser()
+    bench_predictor.add_arguments(parser)
+    args = parser.parse_args(
+        ["--checkpoint", str(tmp_path / "ck"), "--data", str(store.root), "--horizon", "2",
+         "--skip-speed", "--threads", "1", "--error-parts"]
+    )  # fmt: skip
+    with pytest.raises(ValueError, match="--error-parts needs effector boxes"):
+        bench_predictor.run(args)

@@ -48,6 +48,12 @@ def add_arguments(p: argparse.ArgumentParser) -> None:
         choices=["auto", "segmentation", "projection", "none"],
         help="source of the end-effector box (auto: segmentation for RoboDesk and board stores)",
     )
+    p.add_argument(
+        "--error-parts",
+        action="store_true",
+        help="split the effector box's error into the effector's pixels, its edge and the rest "
+        "(segmentation renders of every held-out frame; RoboDesk and board stores)",
+    )
     p.add_argument("--run-all-blocks", action="store_true", help="ignore the router")
     p.add_argument("--threads", type=int, default=2, help="torch.set_num_threads")
     p.add_argument("--device", default="cpu")
@@ -88,6 +94,16 @@ def _print_quality(q: dict[str, Any]) -> None:
         if "patch_warp_oracle" in e:
             oracle = ", ".join(f"{k} {v:.2f}" for k, v in e["patch_warp_oracle"].items())
             print(f"  reference: a 5x5-patch warp that sees the true frame: {oracle}")
+    if "effector_box_parts" in q:
+        print(
+            "  DMVFN-Act's error in the box by part:   px/clip  change/255  error/255  ratio  share"
+        )
+        for name, part in q["effector_box_parts"].items():
+            print(
+                f"    {name:<14} {part['pixels_per_clip']:24.1f} {part['true_change_255']:11.1f}"
+                f" {part['error_255']:10.1f} {part['error_over_change']:6.2f}"
+                f" {part['share_of_error']:6.2f}"
+            )
 
 
 def _print_speed(s: dict[str, Any]) -> None:
@@ -111,7 +127,7 @@ def run(args: argparse.Namespace) -> int:
     os.environ.setdefault("OMP_WAIT_POLICY", "PASSIVE")
     import torch
 
-    from vlmpc.data.effector import WORLDS, effector_boxes
+    from vlmpc.data.effector import WORLDS, effector_boxes, effector_coverage
     from vlmpc.data.episodes import EpisodeStore
     from vlmpc.data.windows import WindowSet, load_episodes
     from vlmpc.prediction.bench import quality_report, speed_report
@@ -141,7 +157,7 @@ def run(args: argparse.Namespace) -> int:
                 f"{args.data} has no held-out episodes at --val-fraction {args.val_fraction}"
             )
         val_eps = load_episodes(val_paths)
-        boxes = None
+        boxes, coverage = None, None
         world = store.meta.get("world")
         source = args.effector_boxes
         if source == "auto":
@@ -149,7 +165,15 @@ def run(args: argparse.Namespace) -> int:
         if source != "none":
             size = int(val_eps[0].frames.shape[1])
             boxes = effector_boxes([e.states for e in val_eps], str(world), size, source)
-        clips = WindowSet(val_eps, horizon=args.horizon, boxes=boxes)
+        if args.error_parts:
+            if world not in WORLDS or boxes is None:
+                raise ValueError(
+                    f"--error-parts needs effector boxes and a store of world {WORLDS}; "
+                    f"this one is {world!r} with --effector-boxes {args.effector_boxes}"
+                )
+            size = int(val_eps[0].frames.shape[1])
+            coverage = effector_coverage([e.states for e in val_eps], str(world), size)
+        clips = WindowSet(val_eps, horizon=args.horizon, boxes=boxes, coverage=coverage)
         if len(clips) == 0:
             raise ValueError(f"no held-out episode is longer than --horizon {args.horizon}")
         results["quality"] = quality_report(pred, clips, args.max_clips)

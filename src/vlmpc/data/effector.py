@@ -12,6 +12,10 @@ store the world's state with every frame, so the box comes from the simulator, t
   the effector cylinder's vertices through the camera (`BoardEnv.boxes`), exact but for
   occlusion.
 
+`effector_coverage` gives, from the same segmentation renders, the fraction of each pixel the
+effector covers (RoboDesk: area-resampled from the box render; board: one sample a pixel), so
+the bench can tell the effector's pixels from the background and the edges in its box.
+
 Worlds: "robodesk" (76-D VP² states) and "board" (its full simulator state, `BoardEnv.get_state`).
 Boxes are (F, 4) float arrays ``x1, y1, x2, y2`` in pixels of the ``image_size`` frame; a frame
 whose effector is out of view is a row of NaN.
@@ -19,12 +23,19 @@ whose effector is out of view is a row of NaN.
 
 from __future__ import annotations
 
-from collections.abc import Sequence
+from collections.abc import Callable, Sequence
 from typing import Any
 
 import numpy as np
 
-__all__ = ["PROJECTION_HALF", "SOURCES", "WORLDS", "effector_boxes", "union_boxes"]
+__all__ = [
+    "PROJECTION_HALF",
+    "SOURCES",
+    "WORLDS",
+    "effector_boxes",
+    "effector_coverage",
+    "union_boxes",
+]
 
 SOURCES = ("segmentation", "projection")
 WORLDS = ("robodesk", "board")
@@ -56,51 +67,89 @@ def effector_boxes(
         env: an env of that world rendering ``image_size`` frames to reuse (its physics state
             is overwritten); when None one is built and closed here.
     """
-    if world not in WORLDS:
-        raise ValueError(f"effector boxes need a store of world {WORLDS}; this one is {world!r}")
     if source not in SOURCES:
         raise ValueError(f"source must be one of {SOURCES}, got {source!r}")
+    return _with_env(states, world, image_size, env, lambda e: _boxes(states, world, source, e))
+
+
+def effector_coverage(
+    states: Sequence[np.ndarray], world: str, image_size: int, env: Any = None
+) -> list[np.ndarray]:
+    """Effector coverage (L+1, H, W) float32 in [0, 1] of each episode's states (L+1, S).
+
+    Arguments as `effector_boxes` (always from segmentation renders).
+    """
+
+    def run(e: Any) -> list[np.ndarray]:
+        out = []
+        for s in states:
+            maps = np.zeros((s.shape[0], image_size, image_size), np.float32)
+            for i, state in enumerate(s):
+                _restore(e, world, state)
+                maps[i] = e.coverage("end_effector")
+            out.append(maps)
+        return out
+
+    return _with_env(states, world, image_size, env, run)
+
+
+def _with_env(
+    states: Sequence[np.ndarray],
+    world: str,
+    image_size: int,
+    env: Any,
+    run: Callable[[Any], list[np.ndarray]],
+) -> list[np.ndarray]:
+    """Validates the states and calls ``run`` with ``env`` or a fresh env of ``world``."""
+    if world not in WORLDS:
+        raise ValueError(f"effector boxes need a store of world {WORLDS}; this one is {world!r}")
     if world == "robodesk":
         for k, s in enumerate(states):
             if s.ndim != 2 or s.shape[1] != _VP2_STATE_DIM:
                 raise ValueError(
                     f"episode {k}: RoboDesk states must be (L+1, {_VP2_STATE_DIM}), got {s.shape}"
                 )
-    if env is None:
-        if world == "robodesk":
-            from vlmpc.envs.robodesk import RoboDeskEnv
+    if env is not None:
+        if env.image_size != image_size:
+            raise ValueError(
+                f"env renders {env.image_size} px frames, the boxes are for {image_size}"
+            )
+        return run(env)
+    if world == "robodesk":
+        from vlmpc.envs.robodesk import RoboDeskEnv
 
-            with RoboDeskEnv("push_red", image_size=image_size) as own:
-                return _boxes(states, world, image_size, source, own)
-        from vlmpc.envs.board import BoardEnv
+        with RoboDeskEnv("push_red", image_size=image_size) as own:
+            return run(own)
+    from vlmpc.envs.board import BoardEnv
 
-        with BoardEnv(image_size=image_size, boxes=False) as board:
-            return _boxes(states, world, image_size, source, board)
-    return _boxes(states, world, image_size, source, env)
+    with BoardEnv(image_size=image_size, boxes=False) as board:
+        return run(board)
 
 
-def _boxes(
-    states: Sequence[np.ndarray], world: str, image_size: int, source: str, env: Any
-) -> list[np.ndarray]:
-    if env.image_size != image_size:
-        raise ValueError(f"env renders {env.image_size} px frames, the boxes are for {image_size}")
+def _restore(env: Any, world: str, state: np.ndarray) -> None:
+    if world == "robodesk":
+        env.physics.data.qpos[:] = _robodesk_qpos(state)
+        env.physics.forward()
+    else:
+        env.set_state(state)
+
+
+def _boxes(states: Sequence[np.ndarray], world: str, source: str, env: Any) -> list[np.ndarray]:
     if world == "robodesk" and source == "projection":
-        half = PROJECTION_HALF * image_size
+        half = PROJECTION_HALF * env.image_size
         out = []
         for s in states:
             uv = env.project(s[:, -3:])  # the IK site, the last 3 entries of the VP² state
-            out.append(np.concatenate([uv - half, uv + half], axis=1).clip(0, image_size))
+            out.append(np.concatenate([uv - half, uv + half], axis=1).clip(0, env.image_size))
         return out
     out = []
     for s in states:
         rows = np.full((s.shape[0], 4), np.nan)
         for i, state in enumerate(s):
+            _restore(env, world, state)
             if world == "robodesk":
-                env.physics.data.qpos[:] = _robodesk_qpos(state)
-                env.physics.forward()
                 box = env.boxes().get("end_effector")
             else:
-                env.set_state(state)
                 box = env.boxes(source=source).get("end_effector")
             if box is not None:
                 rows[i] = (box.x1, box.y1, box.x2, box.y2)

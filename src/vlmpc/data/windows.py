@@ -22,7 +22,7 @@ into it, so a batch is a handful of numpy fancy-indexing gathers (no per-sample 
 
 from __future__ import annotations
 
-from collections.abc import Iterator, Sequence
+from collections.abc import Callable, Iterator, Sequence
 from dataclasses import dataclass
 from pathlib import Path
 from typing import TYPE_CHECKING, Protocol
@@ -53,6 +53,8 @@ class ClipBatch:
         targets: (B, K, H, W, 3) uint8, O_{t+1} .. O_{t+K}.
         boxes: (B, K+1, 4) float end-effector boxes of O_t .. O_{t+K} (xyxy pixels, NaN where
             unknown), or None when the set was built without boxes.
+        coverage: (B, K+1, H, W) float32 fraction of each pixel of O_t .. O_{t+K} that the end
+            effector covers, or None when the set was built without it.
     """
 
     context: np.ndarray
@@ -60,6 +62,7 @@ class ClipBatch:
     actions: np.ndarray
     targets: np.ndarray
     boxes: np.ndarray | None = None
+    coverage: np.ndarray | None = None
 
     def __len__(self) -> int:
         return int(self.context.shape[0])
@@ -87,6 +90,8 @@ class WindowSet:
         start_windows: also include the i = 0 window (frames[0] twice, zero past actions).
         boxes: optional (L+1, 4) end-effector boxes per episode (`vlmpc.data.effector`),
             carried into every batch.
+        coverage: optional (L+1, H, W) end-effector coverage per episode
+            (`vlmpc.data.effector.effector_coverage`), carried into every batch.
     """
 
     def __init__(
@@ -95,20 +100,14 @@ class WindowSet:
         horizon: int = 1,
         start_windows: bool = False,
         boxes: Sequence[np.ndarray] | None = None,
+        coverage: Sequence[np.ndarray] | None = None,
     ):
         if horizon < 1:
             raise ValueError(f"horizon must be >= 1, got {horizon}")
         if len(episodes) == 0:
             raise ValueError("WindowSet needs at least one episode")
-        if boxes is not None:
-            if len(boxes) != len(episodes):
-                raise ValueError(f"boxes: {len(boxes)} arrays for {len(episodes)} episodes")
-            for k, (b, ep) in enumerate(zip(boxes, episodes, strict=True)):
-                if b.shape != (ep.frames.shape[0], 4):
-                    raise ValueError(
-                        f"boxes[{k}] must be ({ep.frames.shape[0]}, 4) like its frames, "
-                        f"got {b.shape}"
-                    )
+        _check_per_frame("boxes", boxes, episodes, lambda ep: (ep.frames.shape[0], 4))
+        _check_per_frame("coverage", coverage, episodes, lambda ep: ep.frames.shape[:3])
         shape = episodes[0].frames.shape[1:]
         dim = episodes[0].actions.shape[1]
         frames, actions = [], []
@@ -139,6 +138,9 @@ class WindowSet:
             a_off += length + 2
         self.frames = np.concatenate(frames)  # (F, H, W, 3)
         self.boxes = None if boxes is None else np.concatenate(boxes).astype(np.float32)  # (F, 4)
+        self.coverage = (
+            None if coverage is None else np.concatenate(coverage).astype(np.float32)
+        )  # (F, H, W)
         self.action_rows = np.concatenate(actions)  # (M, A)
         self.prev_idx = np.concatenate(prev_idx).astype(np.int64)  # (W,)
         self.cur_idx = np.concatenate(cur_idx).astype(np.int64)
@@ -166,10 +168,10 @@ class WindowSet:
         past = self.action_rows[a0 + np.arange(2)]  # (B, 2, A)
         future = self.action_rows[a0 + 2 + steps]  # (B, K, A)
         targets = self.frames[self.cur_idx[idx][:, None] + 1 + steps]  # (B, K, H, W, 3)
-        boxes = None
-        if self.boxes is not None:
-            boxes = self.boxes[self.cur_idx[idx][:, None] + np.arange(self.horizon + 1)]
-        return ClipBatch(ctx, past, future, targets, boxes)
+        frame_rows = self.cur_idx[idx][:, None] + np.arange(self.horizon + 1)  # O_t .. O_{t+K}
+        boxes = None if self.boxes is None else self.boxes[frame_rows]
+        coverage = None if self.coverage is None else self.coverage[frame_rows]
+        return ClipBatch(ctx, past, future, targets, boxes, coverage)
 
     def sample(self, batch_size: int, rng: np.random.Generator) -> ClipBatch:
         """A batch of windows drawn uniformly with replacement."""
@@ -187,6 +189,23 @@ class WindowSet:
             order = np.arange(total)
         for start in range(0, order.shape[0], batch_size):
             yield self.gather(order[start : start + batch_size])
+
+
+def _check_per_frame(
+    name: str,
+    arrays: Sequence[np.ndarray] | None,
+    episodes: Sequence[EpisodeLike],
+    shape_of: Callable[[EpisodeLike], tuple[int, ...]],
+) -> None:
+    if arrays is None:
+        return
+    if len(arrays) != len(episodes):
+        raise ValueError(f"{name}: {len(arrays)} arrays for {len(episodes)} episodes")
+    for k, (a, ep) in enumerate(zip(arrays, episodes, strict=True)):
+        if a.shape != tuple(shape_of(ep)):
+            raise ValueError(
+                f"{name}[{k}] must be {tuple(shape_of(ep))} like its frames, got {a.shape}"
+            )
 
 
 def load_episodes(paths: Sequence[Path], max_episodes: int | None = None) -> list[Episode]:

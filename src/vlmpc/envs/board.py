@@ -445,7 +445,8 @@ class BoardEnv:
             out[name] = box.clip(w, h)
         return out
 
-    def _segmentation_boxes(self, camera: str, size: tuple[int, int]) -> dict[str, Box]:
+    def _segmentation(self, camera: str, size: tuple[int, int]) -> np.ndarray:
+        """(H, W) geom id of every pixel, -1 where no geom is seen."""
         key = (size[0], size[1], "seg")
         if key not in self._renderers:
             r = mj.Renderer(self.model, size[0], size[1])
@@ -454,7 +455,19 @@ class BoardEnv:
         r = self._renderers[key]
         r.update_scene(self.data, camera)
         seg = r.render()
-        ids = np.where(seg[..., 1] == int(mj.mjtObj.mjOBJ_GEOM), seg[..., 0], -1)
+        return np.where(seg[..., 1] == int(mj.mjtObj.mjOBJ_GEOM), seg[..., 0], -1)
+
+    def coverage(self, entity: str, camera: str = "square") -> np.ndarray:
+        """(H, W) float32, 1 where ``entity`` (a block or "end_effector") is visible in the
+        camera's observation-size frame, else 0 (one segmentation sample a pixel)."""
+        if entity not in self._body_geoms:
+            raise ValueError(f"entity must be one of {tuple(self._body_geoms)}, got {entity!r}")
+        size = (self.image_size, self.image_size) if camera == "square" else FRAME_SIZE
+        ids = self._segmentation(camera, size)
+        return np.isin(ids, self._body_geoms[entity]).astype(np.float32)
+
+    def _segmentation_boxes(self, camera: str, size: tuple[int, int]) -> dict[str, Box]:
+        ids = self._segmentation(camera, size)
         out: dict[str, Box] = {}
         for name, geoms in self._body_geoms.items():
             rows, cols = np.nonzero(np.isin(ids, geoms))

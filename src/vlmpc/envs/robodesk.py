@@ -389,19 +389,33 @@ class RoboDeskEnv:
                     owner[g] = entity
         return owner
 
-    def boxes(self) -> dict[str, Box]:
-        """Boxes of the visible `ENTITIES` in pixels of the observation image."""
+    def _entity_masks(self) -> dict[str, np.ndarray]:
+        """Each entity's visible pixels (bool, box_resolution²) in a segmentation render."""
         if self._seg_camera is None:
             self._seg_camera = self._make_camera(self.box_resolution)
         seg = self._seg_camera.render(segmentation=True)
-        ids, types = seg[..., 0], seg[..., 1]
+        ids = np.where(seg[..., 1] == int(mj.mjtObj.mjOBJ_GEOM), seg[..., 0], -1)
+        return {
+            entity: np.isin(ids, [g for g, e in self._entity_of_geom.items() if e == entity])
+            for entity in ENTITIES
+        }
+
+    def coverage(self, entity: str) -> np.ndarray:
+        """(H, W) float32 in [0, 1]: the fraction of each observation pixel that ``entity``'s
+        visible geoms cover (the segmentation render cropped and area-resampled like a frame)."""
+        if entity not in ENTITIES:
+            raise ValueError(f"entity must be one of {tuple(ENTITIES)}, got {entity!r}")
+        mask = Image.fromarray(self._entity_masks()[entity].astype(np.float32), mode="F")
+        mask = mask.crop(self._crop(self.box_resolution))
+        size = (self.image_size, self.image_size)
+        return np.asarray(mask.resize(size, Image.Resampling.BOX), dtype=np.float32).clip(0, 1)
+
+    def boxes(self) -> dict[str, Box]:
+        """Boxes of the visible `ENTITIES` in pixels of the observation image."""
         x0, y0, x1, y1 = self._crop(self.box_resolution)
         sx, sy = self.image_size / (x1 - x0), self.image_size / (y1 - y0)
         out: dict[str, Box] = {}
-        geom_mask = types == int(mj.mjtObj.mjOBJ_GEOM)
-        for entity in ENTITIES:
-            geoms = [g for g, e in self._entity_of_geom.items() if e == entity]
-            mask = geom_mask & np.isin(ids, geoms)
+        for entity, mask in self._entity_masks().items():
             if not mask.any():
                 continue
             rows, cols = np.nonzero(mask)

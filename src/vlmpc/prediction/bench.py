@@ -15,7 +15,11 @@ boxes:
   arm's shadows change ≈ 2/3 of the frame, so this box is mostly not the effector.
 
 For reference the effector box also gets `patch_warp_oracle`'s ratio, a warp that sees the true
-next frame, at shifts of up to 1, 2 and 3 px.
+next frame, at shifts of up to 1, 2 and 3 px. When the clips also carry the effector's pixel
+coverage (`vlmpc.data.effector.effector_coverage`), "effector_box_parts" splits the box into the
+effector's pixels in both frames, those it enters, those it leaves, a one-pixel edge ring around
+it and the rest (other links of the arm, shadows, background), each with its error / change and
+its share of the box's error.
 """
 
 from __future__ import annotations
@@ -53,6 +57,7 @@ class _Clips:
     zero_future: torch.Tensor
     targets: torch.Tensor  # (B, K, 3, H, W)
     effector: torch.Tensor | None  # (B, 4) effector box of O_t ∪ O_{t+1}, or None
+    coverage: torch.Tensor | None  # (B, 2, H, W) effector coverage of O_t, O_{t+1}, or None
 
 
 def _clips(pred: DMVFNActPredictor, clips: WindowSet, limit: int) -> _Clips:
@@ -62,6 +67,7 @@ def _clips(pred: DMVFNActPredictor, clips: WindowSet, limit: int) -> _Clips:
     effector = None
     if batch.boxes is not None:
         effector = torch.from_numpy(union_boxes(batch.boxes[:, 0], batch.boxes[:, 1]))
+    coverage = None if batch.coverage is None else torch.from_numpy(batch.coverage[:, :2])
     return _Clips(
         prev,
         cur,
@@ -71,6 +77,7 @@ def _clips(pred: DMVFNActPredictor, clips: WindowSet, limit: int) -> _Clips:
         norm(torch.zeros_like(future)),
         targets,
         effector,
+        coverage,
     )
 
 
@@ -150,6 +157,11 @@ def quality_report(
             / change
             for r in (1, 2, 3)
         }
+        if c.coverage is not None:
+            parts = _effector_parts(c.coverage.to(truth.device), inside)
+            boxes["effector_box_parts"] = _part_ratios(
+                videos["dmvfn_act"][:, 0], c.cur, truth, parts
+            )
     return {
         "clips": int(c.prev.shape[0]),
         "horizon": int(c.targets.shape[1]),
@@ -186,6 +198,44 @@ def patch_warp_oracle(
             best_err = torch.where(better, err, best_err)
             best = torch.where(better, shifted, best)
     return best
+
+
+def _effector_parts(coverage: torch.Tensor, box: torch.Tensor) -> dict[str, torch.Tensor]:
+    """(B, H, W) masks partitioning ``box`` by the effector's coverage (B, 2, H, W) of O_t,
+    O_{t+1} (a pixel is the effector's where it covers at least half of it)."""
+    now, after = coverage[:, 0] >= 0.5, coverage[:, 1] >= 0.5
+    seen = (coverage > 0).any(dim=1).float()[:, None]
+    near = F.max_pool2d(seen, 3, 1, 1)[:, 0] > 0  # within one pixel of any effector pixel
+    neither = ~now & ~after
+    return {
+        "effector_both": box & now & after,
+        "entering": box & after & ~now,
+        "leaving": box & now & ~after,
+        "edge_ring": box & neither & near,
+        "rest": box & neither & ~near,
+    }
+
+
+def _part_ratios(
+    pred: torch.Tensor, cur: torch.Tensor, truth: torch.Tensor, parts: dict[str, torch.Tensor]
+) -> dict[str, dict[str, float]]:
+    """Per part of the box: pixels a clip, true change and error (x255), their ratio, and the
+    part's share of the box's summed error."""
+    err = (pred - truth).abs().mean(dim=1)  # (B, H, W)
+    change = (cur - truth).abs().mean(dim=1)
+    total = float(sum(err[m].sum() for m in parts.values()))
+    out = {}
+    for name, m in parts.items():
+        n = int(m.sum())
+        e, ch = float(err[m].sum()), float(change[m].sum())
+        out[name] = {
+            "pixels_per_clip": n / m.shape[0],
+            "true_change_255": 255 * ch / n if n else float("nan"),
+            "error_255": 255 * e / n if n else float("nan"),
+            "error_over_change": e / ch if ch > 0 else float("nan"),
+            "share_of_error": e / total if total > 0 else float("nan"),
+        }
+    return out
 
 
 def _box_ratios(
