@@ -97,6 +97,12 @@ def test_command_writes_json(tmp_path) -> None:
     data = json.loads((tmp_path / "out.json").read_text())
     assert "quality" in data and data["speed"]["rows"][0]["N"] == 2
     assert "effector_box" not in data["quality"]  # auto: no simulator boxes for this world
+    assert data["quality"]["clips_from"] == "held-out"
+    args.clips_from, args.skip_speed = "training", True
+    assert bench_predictor.run(args) == 0
+    train = json.loads((tmp_path / "out.json").read_text())["quality"]
+    assert train["clips_from"] == "training" and train["clips"] == data["quality"]["clips"]
+    args.clips_from = "held-out"
     args.effector_boxes = "segmentation"
     with pytest.raises(ValueError, match="effector boxes need a store of world"):
         bench_predictor.run(args)

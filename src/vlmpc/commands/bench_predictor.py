@@ -32,8 +32,15 @@ def add_arguments(p: argparse.ArgumentParser) -> None:
     )
     p.add_argument("--data", type=Path, default=None, help="episode store for the quality part")
     p.add_argument("--val-fraction", type=float, default=0.1, help="held-out fraction (as train)")
+    p.add_argument(
+        "--clips-from",
+        default="held-out",
+        choices=["held-out", "training"],
+        help="episodes the quality clips come from (training: to tell underfitting from "
+        "overfitting; the same number of episodes as held out, spread over the training split)",
+    )
     p.add_argument("--horizon", type=int, default=10, help="clip length for quality (steps)")
-    p.add_argument("--max-clips", type=int, default=64, help="held-out clips evaluated")
+    p.add_argument("--max-clips", type=int, default=64, help="clips evaluated")
     p.add_argument("--samples", type=int, nargs="+", default=[50, 100, 200], help="N values")
     p.add_argument("--speed-horizon", type=int, default=10, help="T for the speed part")
     p.add_argument(
@@ -64,7 +71,8 @@ def add_arguments(p: argparse.ArgumentParser) -> None:
 
 def _print_quality(q: dict[str, Any]) -> None:
     steps = q["horizon"]
-    print(f"\nquality on {q['clips']} held-out clips (PSNR dB / SSIM per horizon step)")
+    where = q.get("clips_from", "held-out")
+    print(f"\nquality on {q['clips']} {where} clips (PSNR dB / SSIM per horizon step)")
     print("step            " + " ".join(f"{k + 1:>6d}" for k in range(steps)))
     for name, m in q["per_step"].items():
         print(f"{name:<13} dB " + " ".join(f"{v:6.2f}" for v in m["psnr"]))
@@ -125,6 +133,7 @@ def run(args: argparse.Namespace) -> int:
     # Spinning OpenMP workers collapse throughput ~7x when the 2 cores are shared (measured:
     # 247 vs 36 ms/frame); passive waiting costs little. Effective only before torch loads.
     os.environ.setdefault("OMP_WAIT_POLICY", "PASSIVE")
+    import numpy as np
     import torch
 
     from vlmpc.data.effector import WORLDS, effector_boxes, effector_coverage
@@ -151,11 +160,14 @@ def run(args: argparse.Namespace) -> int:
         if args.data is None:
             raise ValueError("--data is needed for the quality part (or pass --skip-quality)")
         store = EpisodeStore(args.data)
-        _, val_paths = store.split(args.val_fraction, seed=0)
+        train_paths, val_paths = store.split(args.val_fraction, seed=0)
         if not val_paths:
             raise ValueError(
                 f"{args.data} has no held-out episodes at --val-fraction {args.val_fraction}"
             )
+        if args.clips_from == "training":
+            picks = np.linspace(0, len(train_paths) - 1, num=len(val_paths)).round().astype(int)
+            val_paths = [train_paths[i] for i in picks]
         val_eps = load_episodes(val_paths)
         boxes, coverage = None, None
         world = store.meta.get("world")
@@ -177,6 +189,7 @@ def run(args: argparse.Namespace) -> int:
         if len(clips) == 0:
             raise ValueError(f"no held-out episode is longer than --horizon {args.horizon}")
         results["quality"] = quality_report(pred, clips, args.max_clips)
+        results["quality"]["clips_from"] = args.clips_from
         _print_quality(results["quality"])
     if not args.skip_speed:
         results["speed"] = speed_report(
