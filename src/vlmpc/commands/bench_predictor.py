@@ -59,7 +59,7 @@ def add_arguments(p: argparse.ArgumentParser) -> None:
         "--error-parts",
         action="store_true",
         help="split the effector box's error into the effector's pixels, its edge and the rest "
-        "(segmentation renders of every held-out frame; RoboDesk and board stores)",
+        "(a segmentation render of every frame benched; RoboDesk and board stores)",
     )
     p.add_argument("--run-all-blocks", action="store_true", help="ignore the router")
     p.add_argument("--threads", type=int, default=2, help="torch.set_num_threads")
@@ -171,11 +171,11 @@ def run(args: argparse.Namespace) -> int:
         val_eps = load_episodes(val_paths)
         boxes, coverage = None, None
         world = store.meta.get("world")
+        size = int(val_eps[0].frames.shape[1])
         source = args.effector_boxes
         if source == "auto":
             source = "segmentation" if world in WORLDS else "none"
         if source != "none":
-            size = int(val_eps[0].frames.shape[1])
             boxes = effector_boxes([e.states for e in val_eps], str(world), size, source)
         if args.error_parts:
             if world not in WORLDS or boxes is None:
@@ -183,7 +183,6 @@ def run(args: argparse.Namespace) -> int:
                     f"--error-parts needs effector boxes and a store of world {WORLDS}; "
                     f"this one is {world!r} with --effector-boxes {args.effector_boxes}"
                 )
-            size = int(val_eps[0].frames.shape[1])
             coverage = effector_coverage([e.states for e in val_eps], str(world), size)
         clips = WindowSet(val_eps, horizon=args.horizon, boxes=boxes, coverage=coverage)
         if len(clips) == 0:

@@ -111,9 +111,7 @@ def _with_env(
                 )
     if env is not None:
         if env.image_size != image_size:
-            raise ValueError(
-                f"env renders {env.image_size} px frames, the boxes are for {image_size}"
-            )
+            raise ValueError(f"env renders {env.image_size} px frames, image_size is {image_size}")
         return run(env)
     if world == "robodesk":
         from vlmpc.envs.robodesk import RoboDeskEnv
