@@ -108,11 +108,14 @@ def test_command_writes_json(tmp_path) -> None:
         bench_predictor.run(args)
 
 
-def test_effector_box_ratio_is_measured_inside_the_given_boxes() -> None:
+def _untrained_and_two_episodes() -> tuple[DMVFNActPredictor, list[Episode]]:
     torch.manual_seed(0)
-    pred = DMVFNActPredictor(DMVFNAct(CFG), NORM)
     rng = np.random.default_rng(0)
-    eps = [_episode(rng) for _ in range(2)]
+    return DMVFNActPredictor(DMVFNAct(CFG), NORM), [_episode(rng) for _ in range(2)]
+
+
+def test_effector_box_ratio_is_measured_inside_the_given_boxes() -> None:
+    pred, eps = _untrained_and_two_episodes()
     # a 4 x 4 box where the square is (rows 4+k..7+k), and one clip's box out of view
     boxes = [np.array([[5.0, 4.0 + k, 9.0, 8.0 + k] for k in range(7)]) for _ in eps]
     boxes[1][:] = np.nan
@@ -131,10 +134,7 @@ def test_effector_box_ratio_is_measured_inside_the_given_boxes() -> None:
 
 
 def test_effector_box_parts_partition_the_box_by_coverage() -> None:
-    torch.manual_seed(0)
-    pred = DMVFNActPredictor(DMVFNAct(CFG), NORM)
-    rng = np.random.default_rng(0)
-    eps = [_episode(rng) for _ in range(2)]
+    pred, eps = _untrained_and_two_episodes()
     # the moving square is the "effector": rows 4+k..6+k, columns 5..7; its box pads it by 1
     boxes = [np.array([[4.0, 3.0 + k, 9.0, 8.0 + k] for k in range(7)]) for _ in eps]
     coverage = []
