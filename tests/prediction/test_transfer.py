@@ -20,9 +20,10 @@ DESK = ("dx", "dy", "dz", "wrist", "grip")
 BOARD = ("dx", "dy")
 
 
-def _model(dim: int = 5, size: int = 32) -> DMVFNAct:
+def _model(dim: int = 5, size: int = 32, full_res: int = 0) -> DMVFNAct:
     torch.manual_seed(0)
-    model = DMVFNAct(DMVFNActConfig(action_dim=dim, image_size=size, width=0.2))
+    config = DMVFNActConfig(action_dim=dim, image_size=size, width=0.2, rgb_full_res_width=full_res)
+    model = DMVFNAct(config)
     with torch.no_grad():  # FiLM and the RGB head start at zero: make them matter
         for p in model.parameters():
             p.add_(0.05 * torch.randn_like(p))
@@ -36,8 +37,9 @@ def test_mapping_is_by_name() -> None:
         action_mapping(DESK, ("dx", "dx"))
 
 
-def test_remapped_network_equals_the_source_with_padded_actions() -> None:
-    source = _model()
+@pytest.mark.parametrize("full_res", [0, 8])
+def test_remapped_network_equals_the_source_with_padded_actions(full_res: int) -> None:
+    source = _model(full_res=full_res)
     target, mapping = remap_actions(source, DESK, BOARD)
     assert target.config.action_dim == 2 and mapping == {"dx": "dx", "dy": "dy"}
     g = torch.Generator().manual_seed(1)
