@@ -151,7 +151,7 @@ def quality_report(
     if c.effector is not None:
         inside = box_masks(c.effector.to(truth.dtype), truth.shape[-2], truth.shape[-1])
         boxes["effector_box"] = _box_ratios(videos, c.cur, truth, inside)
-        change = _in_box((c.cur - truth).abs(), inside)
+        change = boxes["effector_box"]["true_change_255"] / 255
         boxes["effector_box"]["patch_warp_oracle"] = {
             f"shift_{r}px": _in_box((patch_warp_oracle(c.cur, truth, r) - truth).abs(), inside)
             / change
