@@ -1,0 +1,173 @@
+"""The Robot and Camera contracts, their observation types and their errors.
+
+A `Robot` is what the control loop needs from any arm, real or simulated: connect, observe one
+RGB frame with proprioception and a capture timestamp, act (and say what was actually applied),
+stop now, disconnect. The shape follows LeRobot's ``Robot`` (connect / get_observation /
+send_action / observation_features / action_features), with vlmpc's named `ActionSpace` as the
+action description. A simulator adds state save/restore and a success test on top; nothing here
+needs them.
+
+Shapes: images uint8 (H, W, 3) RGB; ``proprio["tool_position"]`` (3,) metres in the robot's base
+frame; actions (A,) along ``action_space.names``. Timestamps are ``time.monotonic()`` seconds.
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass, field
+from typing import Protocol, runtime_checkable
+
+import numpy as np
+
+from vlmpc.types import ActionSpace, check_image
+
+__all__ = [
+    "Camera",
+    "CameraFrame",
+    "ConnectionRefused",
+    "Robot",
+    "RobotError",
+    "RobotObservation",
+    "SafetyStop",
+]
+
+
+class RobotError(RuntimeError):
+    """A robot or camera could not do what was asked (not connected, timed out, device lost)."""
+
+
+class ConnectionRefused(RobotError):
+    """A robot or camera refused the connection.
+
+    The message names the host and port that were tried and what to check, e.g.
+    ``"UR at 192.168.1.10:30004 refused the RTDE connection: check that ..."``.
+    """
+
+    def __init__(self, host: str, port: int, what: str, check: str) -> None:
+        self.host = host
+        self.port = port
+        super().__init__(f"{what} at {host}:{port} refused the connection: check {check}")
+
+
+class SafetyStop(RobotError):
+    """The safety layer stopped the robot.
+
+    Attributes:
+        check: which check fired ("stale_frame", "frozen_frame", "speed", ...).
+    """
+
+    def __init__(self, check: str, detail: str) -> None:
+        self.check = check
+        super().__init__(f"safety stop ({check}): {detail}")
+
+
+@dataclass
+class CameraFrame:
+    """One camera frame.
+
+    Attributes:
+        image: uint8 (H, W, 3) RGB.
+        timestamp: ``time.monotonic()`` seconds at capture (or at read when the driver does not
+            say when the frame was captured).
+    """
+
+    image: np.ndarray
+    timestamp: float
+
+    def __post_init__(self) -> None:
+        check_image(self.image, "CameraFrame.image")
+
+
+@dataclass
+class RobotObservation:
+    """What one ``Robot.observe()`` returns.
+
+    Attributes:
+        image: uint8 (H, W, 3) RGB frame of the scene camera.
+        proprio: named proprioception, always incl. "tool_position" (3,) metres in the base frame;
+            e.g. "gripper" (1,) in [0, 1] (1 open), "tcp_pose" (6,) for a UR.
+        timestamp: ``time.monotonic()`` seconds of the frame's capture.
+        extras: what a simulated robot knows beyond a real one (e.g. "observation": the world's
+            full `vlmpc.types.Observation` with its privileged data). Empty on real hardware.
+    """
+
+    image: np.ndarray
+    proprio: dict[str, np.ndarray]
+    timestamp: float
+    extras: dict[str, object] = field(default_factory=dict)
+
+    def __post_init__(self) -> None:
+        check_image(self.image, "RobotObservation.image")
+        pos = self.proprio.get("tool_position")
+        if pos is None or np.shape(pos) != (3,):
+            raise ValueError(
+                "RobotObservation.proprio['tool_position'] must be a (3,) array of metres, got "
+                f"{None if pos is None else np.shape(pos)}"
+            )
+
+    @property
+    def tool_position(self) -> np.ndarray:
+        """(3,) metres in the base frame."""
+        return np.asarray(self.proprio["tool_position"], dtype=np.float64)
+
+
+@runtime_checkable
+class Camera(Protocol):
+    """A source of RGB frames.
+
+    An implementation opens its device in ``connect``, returns the newest frame in ``read`` (RGB,
+    resized to ``resolution``), and raises `RobotError` with a clear message when the device fails
+    or a video file ends.
+    """
+
+    @property
+    def resolution(self) -> tuple[int, int]:
+        """(height, width) of the frames ``read`` returns."""
+        ...
+
+    def connect(self) -> None: ...
+
+    def read(self) -> CameraFrame: ...
+
+    def disconnect(self) -> None: ...
+
+
+@runtime_checkable
+class Robot(Protocol):
+    """An arm with a scene camera, as the control loop sees it.
+
+    Attributes:
+        name: short name for logs and records ("ur5e", "sim:toy").
+        action_space: the named, bounded action ``act`` takes.
+        observation_features: name -> shape of what ``observe`` returns, e.g.
+            ``{"image": (H, W, 3), "tool_position": (3,), "gripper": (1,)}``.
+        is_connected: whether ``connect`` succeeded and ``disconnect`` has not been called.
+    """
+
+    name: str
+    action_space: ActionSpace
+
+    @property
+    def observation_features(self) -> dict[str, tuple[int, ...]]: ...
+
+    @property
+    def is_connected(self) -> bool: ...
+
+    def connect(self) -> None:
+        """Opens the robot and its camera; raises `ConnectionRefused` naming host and port."""
+        ...
+
+    def observe(self) -> RobotObservation:
+        """The newest frame with proprioception and the frame's capture time."""
+        ...
+
+    def act(self, action: np.ndarray) -> np.ndarray:
+        """Executes one action (A,); returns the action actually applied (after clipping)."""
+        ...
+
+    def stop(self) -> None:
+        """Halts any motion now. Safe to call at any time, from a signal handler or a thread."""
+        ...
+
+    def disconnect(self) -> None:
+        """Stops and releases the robot and camera. Idempotent."""
+        ...
