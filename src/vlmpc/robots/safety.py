@@ -19,124 +19,19 @@ episode record.
 
 from __future__ import annotations
 
-import math
-import signal
 import threading
 import time
-from dataclasses import dataclass
-from types import FrameType, TracebackType
-from typing import Any, Literal
+from types import TracebackType
 
 import numpy as np
 
 from vlmpc.robots.base import Robot, RobotError, RobotObservation, SafetyStop
+from vlmpc.robots.guards import SignalGuard, Watchdog
+from vlmpc.robots.limits import UR5_TABLETOP, Intervention, InterventionKind, SafetyConfig
 from vlmpc.robots.tool_space import METRES_PER_UNIT, TOOL_SPACE
 from vlmpc.types import ActionSpace
 
 __all__ = ["UR5_TABLETOP", "Intervention", "InterventionKind", "SafeRobot", "SafetyConfig"]
-
-InterventionKind = Literal[
-    "action_bounds", "workspace", "max_step", "watchdog", "stale_frame", "frozen_frame", "speed",
-    "signal",
-]  # fmt: skip
-
-
-@dataclass(frozen=True)
-class SafetyConfig:
-    """Limits of the safety layer. A limit set to None is not checked.
-
-    Attributes:
-        workspace_min: (x, y, z) lower corner of the allowed tool box, metres, base frame.
-        workspace_max: (x, y, z) upper corner, metres, base frame.
-        max_step_m: largest tool translation one action may command, metres.
-        max_speed_m_s: largest tool speed between two observed frames, m/s.
-        watchdog_s: stop the robot when no action arrives within this many seconds of the last.
-        stale_frame_s: refuse a frame captured more than this many seconds before ``observe``.
-        frozen_frames: refuse when this many consecutive frames are identical (>= 2).
-    """
-
-    workspace_min: tuple[float, float, float] = (-1.0, -1.0, 0.0)
-    workspace_max: tuple[float, float, float] = (1.0, 1.0, 1.0)
-    max_step_m: float | None = 0.05
-    max_speed_m_s: float | None = 0.25
-    watchdog_s: float | None = 30.0
-    stale_frame_s: float | None = 0.5
-    frozen_frames: int | None = 5
-
-    def __post_init__(self) -> None:
-        lo, hi = np.asarray(self.workspace_min, float), np.asarray(self.workspace_max, float)
-        if lo.shape != (3,) or hi.shape != (3,):
-            raise ValueError(
-                f"SafetyConfig.workspace_min/workspace_max must be (x, y, z) metres, got "
-                f"{self.workspace_min} / {self.workspace_max}"
-            )
-        if not (np.all(np.isfinite(lo)) and np.all(np.isfinite(hi)) and np.all(lo < hi)):
-            raise ValueError(
-                "SafetyConfig.workspace_min must be finite and < workspace_max per axis, got "
-                f"{self.workspace_min} / {self.workspace_max}"
-            )
-        for name in ("max_step_m", "max_speed_m_s", "watchdog_s", "stale_frame_s"):
-            value = getattr(self, name)
-            if value is not None and not (math.isfinite(value) and value > 0):
-                raise ValueError(f"SafetyConfig.{name} must be a finite number > 0, got {value}")
-        if self.frozen_frames is not None and self.frozen_frames < 2:
-            raise ValueError(
-                f"SafetyConfig.frozen_frames must be an int >= 2, got {self.frozen_frames}"
-            )
-
-    @property
-    def box(self) -> tuple[np.ndarray, np.ndarray]:
-        """(3,) lower and (3,) upper corner in metres."""
-        return np.asarray(self.workspace_min, float), np.asarray(self.workspace_max, float)
-
-
-@dataclass(frozen=True)
-class Intervention:
-    """One thing the safety layer did.
-
-    Attributes:
-        step: index of the action (0-based count of ``act`` calls) it happened at or before.
-        kind: which check fired.
-        detail: one human-readable line with the values.
-        requested: the action asked for (A,), or None when no action was involved.
-        applied: the action sent instead (A,), or None (nothing sent / robot stopped).
-        time: ``time.monotonic()`` seconds.
-    """
-
-    step: int
-    kind: InterventionKind
-    detail: str
-    requested: np.ndarray | None = None
-    applied: np.ndarray | None = None
-    time: float = 0.0
-
-    def to_dict(self) -> dict[str, Any]:
-        """JSON-friendly form for the episode record."""
-        return {
-            "step": self.step,
-            "kind": self.kind,
-            "detail": self.detail,
-            "requested": None if self.requested is None else self.requested.tolist(),
-            "applied": None if self.applied is None else self.applied.tolist(),
-            "time": self.time,
-        }
-
-
-# A UR5 / UR5e on a table, base on the table top, base frame x forward (away from the base), y
-# left, z up: the tool stays 0.25-0.75 m in front of the base, within 0.35 m to either side and
-# 3-40 cm above the table (set the TCP on the pendant so that z is the fingertips). One step moves
-# at most 5 cm (the tool space's largest step is 5.2 cm), at most 0.25 m/s on average between
-# frames; the arm is stopped after 30 s without an action (an API VLM step takes 5-20 s); frames
-# older than 0.5 s, or 5 identical frames in a row (a live sensor always has noise), stop the run.
-UR5_TABLETOP = SafetyConfig(
-    workspace_min=(0.25, -0.35, 0.03),
-    workspace_max=(0.75, 0.35, 0.40),
-    max_step_m=0.05,
-    max_speed_m_s=0.25,
-    watchdog_s=30.0,
-    stale_frame_s=0.5,
-    frozen_frames=5,
-)
 
 
 def _metres_per_unit(robot: Robot, given: float | None) -> float:
@@ -178,13 +73,13 @@ class SafeRobot:
         self.action_space: ActionSpace = robot.action_space
         self.interventions: list[Intervention] = []
         self._lock = threading.RLock()  # serialises calls into the robot (watchdog vs. loop)
-        self._timer: threading.Timer | None = None
+        self._watchdog = Watchdog(config.watchdog_s, self._watchdog_fired)
+        self._signals = SignalGuard(self._on_signal)
         self._steps = 0
         self._position: np.ndarray | None = None  # last observed tool position, then + commanded
         self._last_seen: tuple[np.ndarray, float] | None = None  # (position, timestamp)
         self._last_image: np.ndarray | None = None
         self._same_frames = 1
-        self._previous_handlers: dict[int, Any] = {}
 
     # -- Robot contract ----------------------------------------------------------------------
     @property
@@ -239,18 +134,18 @@ class SafeRobot:
         applied = self._clip(requested)
         with self._lock:
             sent = np.asarray(self.robot.act(applied), dtype=np.float64)
-            self._arm_watchdog()
+            self._watchdog.arm()
         self._position = self._position + self._delta_m(sent)
         self._steps += 1
         return sent
 
     def stop(self) -> None:
-        self._cancel_watchdog()
+        self._watchdog.cancel()
         with self._lock:
             self.robot.stop()
 
     def disconnect(self) -> None:
-        self._cancel_watchdog()
+        self._watchdog.cancel()
         with self._lock:
             if self.robot.is_connected:
                 self.robot.stop()
@@ -260,7 +155,7 @@ class SafeRobot:
     def __enter__(self) -> SafeRobot:
         if not self.is_connected:
             self.connect()
-        self._install_handlers()
+        self._signals.install()
         return self
 
     def __exit__(
@@ -272,30 +167,14 @@ class SafeRobot:
         try:
             self.disconnect()
         finally:
-            self._restore_handlers()
+            self._signals.restore()
 
-    def _install_handlers(self) -> None:
-        if threading.current_thread() is not threading.main_thread():
-            return  # signal handlers can only be set from the main thread
-        for signum in (signal.SIGINT, signal.SIGTERM):
-            self._previous_handlers[signum] = signal.signal(signum, self._on_signal)
-
-    def _restore_handlers(self) -> None:
-        for signum, handler in self._previous_handlers.items():
-            signal.signal(signum, handler)
-        self._previous_handlers.clear()
-
-    def _on_signal(self, signum: int, frame: FrameType | None) -> None:
-        name = signal.Signals(signum).name
+    def _on_signal(self, name: str) -> None:
         self._record("signal", f"{name} received: stop, then disconnect")
         try:
             self.stop()
         finally:
             self.disconnect()
-            self._restore_handlers()
-        if signum == signal.SIGINT:
-            raise KeyboardInterrupt(name)
-        raise SystemExit(128 + signum)
 
     # -- checks ------------------------------------------------------------------------------
     def _delta_m(self, action: np.ndarray) -> np.ndarray:
@@ -358,20 +237,6 @@ class SafeRobot:
         )
 
     # -- watchdog ----------------------------------------------------------------------------
-    def _arm_watchdog(self) -> None:
-        self._cancel_watchdog()
-        if self.config.watchdog_s is None:
-            return
-        timer = threading.Timer(self.config.watchdog_s, self._watchdog_fired)
-        timer.daemon = True
-        self._timer = timer
-        timer.start()
-
-    def _cancel_watchdog(self) -> None:
-        timer, self._timer = self._timer, None
-        if timer is not None:
-            timer.cancel()
-
     def _watchdog_fired(self) -> None:
         # an act in progress holds the lock: an action did arrive, so the deadline is met
         if not self._lock.acquire(blocking=False):

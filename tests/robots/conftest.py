@@ -1,0 +1,23 @@
+"""Fixtures of the robot tests: a real video file written with OpenCV."""
+
+from __future__ import annotations
+
+from pathlib import Path
+
+import cv2
+import numpy as np
+import pytest
+from robot_helpers import VIDEO_FRAMES, VIDEO_SIZE, video_frame
+
+
+@pytest.fixture
+def video_file(tmp_path: Path) -> Path:
+    """A real 10-frame MJPG video written with OpenCV."""
+    path = tmp_path / "scene.avi"
+    h, w = VIDEO_SIZE
+    writer = cv2.VideoWriter(str(path), cv2.VideoWriter_fourcc(*"MJPG"), 10.0, (w, h))
+    assert writer.isOpened()
+    for i in range(VIDEO_FRAMES):
+        writer.write(np.ascontiguousarray(video_frame(i)[:, :, ::-1]))  # OpenCV writes BGR
+    writer.release()
+    return path
