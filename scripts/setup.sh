@@ -2,8 +2,12 @@
 # One-command setup: Debian packages for headless MuJoCo (EGL + Mesa), a virtual environment
 # in .venv, PyTorch (CPU build where one is available), and vlmpc with all its extras.
 #
+# Every package is installed at the exact version requirements.lock pins (pip constraints), the
+# environment the documented results were measured in; scripts/lock.sh refreshes the lock.
+#
 #   bash scripts/setup.sh              # fresh machine
 #   TORCH_INDEX_URL=<a CPU wheel index> bash scripts/setup.sh   # pick the torch build elsewhere
+#   VLMPC_UNLOCKED=1 bash scripts/setup.sh   # pyproject's ranges only (a platform the lock misses)
 set -euo pipefail
 cd "$(dirname "$0")/.."
 
@@ -27,14 +31,25 @@ PY=${PYTHON:-python3}
 VPY=.venv/bin/python
 $VPY -m pip install -q --upgrade pip
 
-# A bare `torch` requirement would pull a multi-GB CUDA build: install torch first, explicitly.
-if ! $VPY -c 'import torch' 2>/dev/null; then
+LOCK=requirements.lock
+CONSTRAINTS=(-c "$LOCK")
+[[ ${VLMPC_UNLOCKED:-0} == 1 ]] && CONSTRAINTS=()
+TORCH_VERSION=$(sed -n 's/^torch==//p' "$LOCK")
+[[ -n $TORCH_VERSION ]] || { echo "$LOCK pins no torch version" >&2; exit 1; }
+
+# A bare `torch` requirement would pull a multi-GB CUDA build: install torch first, explicitly,
+# at the locked version (`==2.13.0` also accepts a local build label such as 2.13.0+cpu).
+if ! $VPY -c "import importlib.metadata as m, sys; v = m.version('torch').split('+')[0]; \
+sys.exit(v != '$TORCH_VERSION' and '${VLMPC_UNLOCKED:-0}' != '1')" 2>/dev/null; then
   if [[ -n ${TORCH_INDEX_URL:-} ]]; then
-    $VPY -m pip install -q torch --index-url "$TORCH_INDEX_URL"
+    # No constraints here: a torch index need not carry the locked versions of torch's own
+    # dependencies; the install below puts those at their locked versions.
+    $VPY -m pip install -q "torch==$TORCH_VERSION" --index-url "$TORCH_INDEX_URL"
   else
-    # 2.13.0 is the CPU wheel provided locally on the machines this project is developed on.
-    $VPY -m pip install -q torch==2.13.0
+    # The CPU wheel of the locked version is provided locally on the machines this project is
+    # developed on.
+    $VPY -m pip install -q "torch==$TORCH_VERSION" "${CONSTRAINTS[@]}"
   fi
 fi
-$VPY -m pip install -q -e '.[all]'
+$VPY -m pip install -q -e '.[all]' "${CONSTRAINTS[@]}"
 $VPY -c 'import torch, vlmpc; print(f"vlmpc {vlmpc.__version__} with torch {torch.__version__} ready in .venv")'
