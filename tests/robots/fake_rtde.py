@@ -3,7 +3,8 @@
 It is its own backend (``receive`` / ``control`` / ``io`` return itself) and implements the few
 methods `vlmpc.robots.ur.URRobot` calls on RTDEReceiveInterface, RTDEControlInterface and
 RTDEIOInterface. Every call is recorded in ``commands`` as (method, args). It can refuse a
-connection (``refuse={"receive"}`` or ``{"control"}``), leave moves hanging (``hang=True``: the
+connection (``refuse={"receive"}`` or ``{"control"}``), time out (``time_out={"receive"}``,
+``{"control"}`` or ``{"read"}``: a pose read), leave moves hanging (``hang=True``: the
 async operation never finishes), and answer that a pose is outside the robot's safety limits.
 """
 
@@ -24,11 +25,13 @@ class FakeRTDE:
         refuse: frozenset[str] | set[str] = frozenset(),
         hang: bool = False,
         within_limits: bool = True,
+        time_out: frozenset[str] | set[str] = frozenset(),
     ) -> None:
         self.pose = np.asarray(pose, dtype=np.float64)
         self.refuse = set(refuse)
         self.hang = hang
         self.within_limits = within_limits
+        self.time_out = set(time_out)
         self.commands: list[tuple[str, tuple[Any, ...]]] = []
 
     def names(self) -> list[str]:
@@ -39,6 +42,8 @@ class FakeRTDE:
         self.commands.append((f"connect:{which}", (host,)))
         if which in self.refuse:
             raise RuntimeError(f"connect: Connection refused [system:111] ({which})")
+        if which in self.time_out:
+            raise TimeoutError(f"timed out connecting the {which} interface")
         return self
 
     # backend
@@ -53,6 +58,8 @@ class FakeRTDE:
 
     # RTDEReceiveInterface
     def getActualTCPPose(self) -> list[float]:
+        if "read" in self.time_out:
+            raise RuntimeError("RTDE receive: timeout waiting for a data package")
         return self.pose.tolist()
 
     # RTDEControlInterface

@@ -42,10 +42,11 @@ class ConnectionRefused(RobotError):
     ``"UR at 192.168.1.10:30004 refused the RTDE connection: check that ..."``.
     """
 
-    def __init__(self, host: str, port: int, what: str, check: str) -> None:
+    def __init__(self, host: str, port: int, what: str, check: str, reason: str = "") -> None:
         self.host = host
         self.port = port
-        super().__init__(f"{what} at {host}:{port} refused the connection: check {check}")
+        why = f" ({' '.join(reason.split())})" if reason else ""  # one line, whatever the driver said
+        super().__init__(f"{what} at {host}:{port} refused the connection{why}: check {check}")
 
 
 class SafetyStop(RobotError):

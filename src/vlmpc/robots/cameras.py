@@ -66,9 +66,7 @@ class OpenCVCamera:
     def resolution(self) -> tuple[int, int]:
         if self.size is not None:
             return self.size
-        if self._native is None:
-            raise RobotError(f"OpenCVCamera({self.source!r}).resolution: connect() first")
-        return self._native
+        return self._native or (0, 0)  # the source's own size is known once connected
 
     def connect(self) -> None:
         if isinstance(self.source, int):

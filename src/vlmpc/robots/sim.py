@@ -94,8 +94,9 @@ class SimulatedRobot:
 
     @property
     def observation_features(self) -> dict[str, tuple[int, ...]]:
-        if self._features is None:
-            raise RobotError("SimulatedRobot.observation_features: connect() first")
+        if self._features is None:  # before connect: the world's declared (square) image size
+            size = int(getattr(self.env, "image_size", 0))
+            return {"image": (size, size, 3), "tool_position": (3,)}
         return self._features
 
     def connect(self) -> None:

@@ -209,7 +209,7 @@ class URRobot:
             self._receive = self._backend.receive(self.host)
         except (RuntimeError, OSError) as err:
             raise ConnectionRefused(
-                self.host, RTDE_PORT, "UR (RTDE receive)", _CHECK.format(host=self.host)
+                self.host, RTDE_PORT, "UR (RTDE receive)", _CHECK.format(host=self.host), str(err)
             ) from err
         if not self.dry_run:
             try:
@@ -218,8 +218,9 @@ class URRobot:
                     self._gripper = DigitalOutputGripper(self._backend.io(self.host))
             except (RuntimeError, OSError) as err:
                 self._close_interfaces()
+                check = _CHECK_CONTROL.format(host=self.host)
                 raise ConnectionRefused(
-                    self.host, RTDE_PORT, "UR (RTDE control)", _CHECK_CONTROL.format(host=self.host)
+                    self.host, RTDE_PORT, "UR (RTDE control)", check, str(err)
                 ) from err
         try:
             self.camera.connect()
@@ -231,7 +232,13 @@ class URRobot:
     def tcp_pose(self) -> np.ndarray:
         """(6,) actual TCP pose: x, y, z metres and an axis-angle rotation, base frame."""
         self._require()
-        pose = np.asarray(self._receive.getActualTCPPose(), dtype=np.float64)
+        try:
+            pose = np.asarray(self._receive.getActualTCPPose(), dtype=np.float64)
+        except (RuntimeError, OSError) as err:
+            raise RobotError(
+                f"UR at {self.host}: reading the TCP pose over RTDE (port {RTDE_PORT}) failed "
+                f"({err}): check the network cable and that the robot is still on"
+            ) from err
         if pose.shape != (6,):
             raise RobotError(f"UR at {self.host}: getActualTCPPose returned {pose.shape}, not (6,)")
         return pose

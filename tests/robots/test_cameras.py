@@ -1,0 +1,69 @@
+"""OpenCV camera on a real video file written by the test; the RealSense import guard."""
+
+from __future__ import annotations
+
+import importlib.util
+from pathlib import Path
+
+import numpy as np
+import pytest
+from robot_helpers import VIDEO_FRAMES, VIDEO_SIZE, video_frame
+
+from vlmpc.robots.base import Camera, RobotError
+from vlmpc.robots.cameras import OpenCVCamera, RealSenseCamera
+
+
+def test_reads_rgb_frames_in_order(video_file: Path) -> None:
+    camera = OpenCVCamera(video_file)
+    assert isinstance(camera, Camera)
+    camera.connect()
+    assert camera.resolution == VIDEO_SIZE
+    for i in range(3):
+        frame = camera.read()
+        assert frame.image.shape == (*VIDEO_SIZE, 3) and frame.image.dtype == np.uint8
+        # MJPG is lossy: compare loosely; red must come back as red (BGR -> RGB)
+        assert np.abs(frame.image.astype(int) - video_frame(i)).mean() < 12
+        assert frame.image[:, :8, 0].mean() > 180 and frame.image[:, :8, 2].mean() < 40
+    camera.disconnect()
+
+
+def test_resizes_to_the_requested_size(video_file: Path) -> None:
+    camera = OpenCVCamera(str(video_file), size=(24, 20))
+    camera.connect()
+    assert camera.read().image.shape == (24, 20, 3) and camera.resolution == (24, 20)
+    camera.disconnect()
+
+
+def test_end_of_file_is_a_clear_error_unless_looping(video_file: Path) -> None:
+    camera = OpenCVCamera(video_file)
+    camera.connect()
+    for _ in range(VIDEO_FRAMES):
+        camera.read()
+    with pytest.raises(RobotError, match=f"ended after {VIDEO_FRAMES} frames"):
+        camera.read()
+    looping = OpenCVCamera(video_file, loop=True)
+    looping.connect()
+    frames = [looping.read().image for _ in range(VIDEO_FRAMES + 1)]
+    np.testing.assert_array_equal(frames[0], frames[-1])
+
+
+def test_missing_file_not_connected_and_bad_device(tmp_path: Path) -> None:
+    with pytest.raises(RobotError, match="does not exist"):
+        OpenCVCamera(tmp_path / "none.mp4").connect()
+    (tmp_path / "junk.mp4").write_bytes(b"not a video")
+    with pytest.raises(RobotError, match="cannot decode"):
+        OpenCVCamera(tmp_path / "junk.mp4").connect()
+    with pytest.raises(RobotError, match="not connected"):
+        OpenCVCamera(0).read()
+    with pytest.raises(RobotError, match="cannot open camera device 99"):
+        OpenCVCamera(99).connect()
+    with pytest.raises(ValueError, match="height, width"):
+        OpenCVCamera(0, size=(0, 4))
+
+
+@pytest.mark.skipif(
+    importlib.util.find_spec("pyrealsense2") is not None, reason="pyrealsense2 is installed"
+)
+def test_realsense_guard_names_the_extra() -> None:
+    with pytest.raises(ImportError, match=r"pip install 'vlmpc\[realsense\]'"):
+        RealSenseCamera("123").connect()
