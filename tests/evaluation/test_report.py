@@ -152,3 +152,77 @@ def test_summarise_orders_by_the_given_methods_and_tasks() -> None:
         ("a", "x"), ("a", "y"), ("b", "x"), ("b", "y"), ("a", "all"), ("b", "all")
     ]  # fmt: skip
     assert rows[0].mean_time_to_success_s is None and not math.isnan(rows[0].success_rate)
+
+
+V1 = {"python": "3.11.7", "torch": "2.13.0+cpu", "mujoco": "4.1.0", "openai": None}
+V2 = {**V1, "mujoco": "4.0.1"}
+
+
+def _set_versions(run_dir: Path, versions: list[dict[str, Any] | None]) -> None:
+    import json
+
+    files = sorted(run_dir.glob("episodes/*/*/*.json"))
+    for path, v in zip(files, versions, strict=False):
+        record = json.loads(path.read_text())
+        if v is not None:
+            record["versions"] = v
+        path.write_text(json.dumps(record))
+
+
+def test_report_prints_the_versions_the_episodes_ran_on(run_dir: Path) -> None:
+    _set_versions(run_dir, [V1] * 28)
+    md = write_report(run_dir)["markdown"].read_text()
+    assert "- **Versions**: python 3.11.7, torch 2.13.0+cpu, mujoco 4.1.0, openai (none)\n" in md
+    assert "Warning" not in md
+
+
+def test_report_warns_when_episodes_ran_on_different_versions(run_dir: Path) -> None:
+    _set_versions(run_dir, [V1] * 20 + [V2] * 7 + [None])
+    md = write_report(run_dir)["markdown"].read_text()
+    assert "**Warning: the episodes ran on 2 different software versions**" in md
+    assert "1 older episode(s) record none" in md
+    assert "  - 20 episode(s): python 3.11.7, torch 2.13.0+cpu, mujoco 4.1.0" in md
+    assert "  - 7 episode(s): python 3.11.7, torch 2.13.0+cpu, mujoco 4.0.1" in md
+
+
+def test_report_of_an_older_run_says_versions_were_not_recorded(run_dir: Path) -> None:
+    import json
+
+    md = write_report(run_dir)["markdown"].read_text()
+    assert "- **Versions**: not recorded" in md
+    meta = json.loads((run_dir / "run.json").read_text())
+    meta["versions"] = V1
+    (run_dir / "run.json").write_text(json.dumps(meta))
+    md = write_report(run_dir)["markdown"].read_text()
+    assert "- **Versions** (run.json): python 3.11.7, torch 2.13.0+cpu" in md
+
+
+def test_report_counts_corrupt_episode_files(run_dir: Path) -> None:
+    from vlmpc.evaluation.report import CorruptEpisodeWarning, load_episodes, scan_episodes
+
+    torn = episode_path(run_dir, Job("vlmpc", "reach", 1, 1))
+    torn.write_text(torn.read_text()[:40])  # a write cut off half-way
+    foreign = episode_path(run_dir, Job("vlmpc", "avoid", 1, 2))
+    foreign.write_text("[1, 2]")
+    scan = scan_episodes(run_dir)
+    assert len(scan.episodes) == 26
+    assert sorted(p.name for p, _ in scan.corrupt) == sorted([torn.name, foreign.name])
+    md = write_report(run_dir)["markdown"].read_text()
+    assert "26 of 28 planned present" in md
+    assert "- **Warning**: 2 corrupt episode file(s) left out of every number (" in md
+    assert f"reach/{torn.name}: not JSON" in md
+    assert f"avoid/{foreign.name}: no episode summary" in md
+    with pytest.warns(CorruptEpisodeWarning, match="2 corrupt episode file"):
+        assert len(load_episodes(run_dir)) == 26
+
+
+def test_report_of_only_corrupt_files_says_so(tmp_path: Path) -> None:
+    write_json_atomic(tmp_path / "run.json", {"config": {}})
+    bad = tmp_path / "episodes" / "vlmpc" / "reach" / "seed0-inst0.json"
+    bad.parent.mkdir(parents=True)
+    bad.write_text("{")
+    with pytest.raises(ValueError, match=r"no finished episode yet \(1 corrupt episode file"):
+        write_report(tmp_path)
+    (tmp_path / "run.json").write_text("{not json")
+    with pytest.raises(ValueError, match=r"run\.json is not valid JSON"):
+        write_report(tmp_path)

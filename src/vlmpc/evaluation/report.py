@@ -16,6 +16,9 @@ Reads ``RUN_DIR/run.json`` and every ``RUN_DIR/episodes/<method>/<task>/*.json``
 
 Every number is computed from the episode files alone, so a report can be regenerated at any
 time, also while a run is still going (the header says how many planned episodes are present).
+The header also lists the versions of the software the episodes ran on (their ``"versions"`` key,
+else run.json's) and warns when they differ between episodes, and counts the episode files that
+could not be read instead of leaving them out without a word.
 """
 
 from __future__ import annotations
@@ -24,12 +27,23 @@ import csv
 import json
 import math
 import shlex
+import warnings
 from collections.abc import Sequence
 from dataclasses import asdict, dataclass
 from pathlib import Path
 from typing import Any
 
-__all__ = ["Row", "load_episodes", "summarise", "wilson_interval", "write_report"]
+__all__ = [
+    "CorruptEpisodeWarning",
+    "EpisodeScan",
+    "Row",
+    "load_episodes",
+    "scan_episodes",
+    "summarise",
+    "version_lines",
+    "wilson_interval",
+    "write_report",
+]
 
 Z95 = 1.959963984540054  # two-sided 95 % normal quantile
 
@@ -69,17 +83,109 @@ class Row:
     mean_reward: float | None = None
 
 
-def load_episodes(run_dir: Path | str) -> list[dict[str, Any]]:
-    """Every readable episode summary of the run, in path order."""
-    out = []
+class CorruptEpisodeWarning(UserWarning):
+    """Episode files of a run that could not be read and so count in no number."""
+
+
+@dataclass
+class EpisodeScan:
+    """The episodes of a run and the episode files that could not be read.
+
+    Attributes:
+        episodes: every readable episode summary, in path order.
+        corrupt: (path, what is wrong) for each file named like an episode (``seed*-inst*.json``)
+            that is not valid JSON or holds no episode summary (no ``"success"`` key).
+    """
+
+    episodes: list[dict[str, Any]]
+    corrupt: list[tuple[Path, str]]
+
+    def corrupt_note(self) -> str | None:
+        """One line naming how many files were left out and the first few; None when none."""
+        if not self.corrupt:
+            return None
+        shown = "; ".join(f"{p.parent.name}/{p.name}: {why}" for p, why in self.corrupt[:3])
+        more = f"; and {len(self.corrupt) - 3} more" if len(self.corrupt) > 3 else ""
+        return (
+            f"{len(self.corrupt)} corrupt episode file(s) left out of every number ({shown}{more})"
+        )
+
+
+def scan_episodes(run_dir: Path | str) -> EpisodeScan:
+    """Reads every episode file of the run, keeping note of those that cannot be read."""
+    episodes: list[dict[str, Any]] = []
+    corrupt: list[tuple[Path, str]] = []
     for path in sorted(Path(run_dir).glob("episodes/*/*/seed*-inst*.json")):
         try:
             data = json.loads(path.read_text(encoding="utf-8"))
-        except (OSError, ValueError):
+        except OSError as err:
+            corrupt.append((path, f"unreadable ({err.strerror or err})"))
+            continue
+        except ValueError as err:  # JSONDecodeError and UnicodeDecodeError: a torn or foreign file
+            corrupt.append((path, f"not JSON ({str(err).splitlines()[0]})"))
             continue
         if isinstance(data, dict) and "success" in data:
-            out.append(data)
-    return out
+            episodes.append(data)
+        else:
+            corrupt.append((path, "no episode summary (no 'success' key)"))
+    return EpisodeScan(episodes, corrupt)
+
+
+def load_episodes(run_dir: Path | str) -> list[dict[str, Any]]:
+    """Every readable episode summary of the run, in path order.
+
+    Files that cannot be read are left out with a :class:`CorruptEpisodeWarning` that counts them
+    (:func:`scan_episodes` returns them instead).
+    """
+    scan = scan_episodes(run_dir)
+    note = scan.corrupt_note()
+    if note is not None:
+        warnings.warn(f"{run_dir}: {note}", CorruptEpisodeWarning, stacklevel=2)
+    return scan.episodes
+
+
+def _versions_key(versions: dict[str, Any]) -> str:
+    return ", ".join(f"{k} {v if v is not None else '(none)'}" for k, v in versions.items())
+
+
+def version_lines(meta: dict[str, Any], episodes: Sequence[dict[str, Any]]) -> list[str]:
+    """The report lines that say which software versions the episodes ran on.
+
+    Episodes record ``"versions"`` (``vlmpc.versions.environment_versions()``); run.json holds
+    the run's. One line when all episodes agree; a warning with one line per distinct set (and
+    how many episodes ran on it) when they do not, since such numbers mix environments. Episodes
+    and runs from before versions were recorded are said to record none.
+
+    Args:
+        meta: the run's run.json.
+        episodes: the episode summaries of the report.
+
+    Returns:
+        Markdown list items.
+    """
+    groups: dict[str, int] = {}
+    missing = 0
+    for e in episodes:
+        v = e.get("versions")
+        if isinstance(v, dict) and v:
+            key = _versions_key(v)
+            groups[key] = groups.get(key, 0) + 1
+        else:
+            missing += 1
+    run_versions = meta.get("versions")
+    if not groups:
+        if isinstance(run_versions, dict) and run_versions:
+            return [f"- **Versions** (run.json): {_versions_key(run_versions)}"]
+        return ["- **Versions**: not recorded (a run from before versions were recorded)"]
+    tail = f"; {missing} older episode(s) record none" if missing else ""
+    if len(groups) == 1:
+        return [f"- **Versions**: {next(iter(groups))}{tail}"]
+    lines = [
+        f"- **Warning: the episodes ran on {len(groups)} different software versions**; "
+        f"their numbers mix environments{tail}:"
+    ]
+    lines += [f"  - {n} episode(s): {key}" for key, n in groups.items()]
+    return lines
 
 
 def _mean(values: Sequence[float]) -> float | None:
@@ -169,7 +275,12 @@ def _weights(episodes: Sequence[dict[str, Any]]) -> str:
     return f" (weights sha256 {', '.join(named)}{tail})"
 
 
-def _header(run_dir: Path, meta: dict[str, Any], episodes: Sequence[dict[str, Any]]) -> list[str]:
+def _header(
+    run_dir: Path,
+    meta: dict[str, Any],
+    episodes: Sequence[dict[str, Any]],
+    corrupt_note: str | None = None,
+) -> list[str]:
     config = meta.get("config", {})
     machine = meta.get("machine", {})
     planned = (
@@ -194,11 +305,14 @@ def _header(run_dir: Path, meta: dict[str, Any], episodes: Sequence[dict[str, An
         f"{machine.get('cpu_count', '?')} CPUs, torch {machine.get('torch', '?')}, "
         f"GPU {machine.get('cuda') or 'none'}",
         f"- **Command**: `{command}`",
+        *version_lines(meta, episodes),
     ]
     resumes = len(meta.get("invocations", [])) - 1
     if resumes > 0:
         lines.append(f"- Resumed {resumes} time(s); every invocation is listed in run.json")
     lines.append(f"- **Episodes**: {len(episodes)} of {planned} planned present")
+    if corrupt_note is not None:
+        lines.append(f"- **Warning**: {corrupt_note}")
     return lines
 
 
@@ -305,10 +419,17 @@ def write_report(run_dir: Path | str, out: Path | str | None = None) -> dict[str
     meta_path = run_dir / "run.json"
     if not meta_path.is_file():
         raise FileNotFoundError(f"{meta_path} is missing: {run_dir} is not a `vlmpc eval` run")
-    meta = json.loads(meta_path.read_text(encoding="utf-8"))
-    episodes = load_episodes(run_dir)
+    try:
+        meta = json.loads(meta_path.read_text(encoding="utf-8"))
+    except ValueError as err:
+        raise ValueError(f"{meta_path} is not valid JSON ({err})") from None
+    scan = scan_episodes(run_dir)
+    episodes = scan.episodes
     if not episodes:
-        raise ValueError(f"{run_dir} holds no finished episode yet")
+        note = scan.corrupt_note()
+        raise ValueError(
+            f"{run_dir} holds no finished episode yet" + (f" ({note})" if note else "")
+        )
     config = meta.get("config", {})
     rows = summarise(episodes, config.get("methods", ()), config.get("tasks", ()))
     target = Path(out) if out is not None else run_dir / "report"
@@ -323,7 +444,7 @@ def write_report(run_dir: Path | str, out: Path | str | None = None) -> dict[str
     bars, abl = _plots(rows, target)
 
     tasks, methods, cells = _ablation(rows)
-    lines = _header(run_dir, meta, episodes)
+    lines = _header(run_dir, meta, episodes, scan.corrupt_note())
     lines += ["", "## Success per method and task", "", *_main_table(rows), ""]
     lines += [
         "Time and planned steps to success average over the successful episodes only; "
