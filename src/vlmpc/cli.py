@@ -8,6 +8,7 @@ Examples::
     vlmpc goals --out goals/robodesk                                   # VP² task instances
     vlmpc collect --out data/robodesk --episodes 600 --workers 2
     vlmpc train --data data/robodesk --out checkpoints/robodesk --minutes 40
+    vlmpc import lerobot ~/datasets/pusht --camera observation.image --out data/pusht
     vlmpc bench env | predictor | planner | tracking
 """
 
@@ -34,13 +35,20 @@ COMMANDS: dict[str, str] = {
     "eval": "run a benchmark suite (resumable)",
     "report": "tables and plots from an eval run directory",
     "bench": "benchmarks: env, predictor, planner",
+    "import": "convert a public robot dataset (LeRobot layout) into a training store",
 }
+# commands whose module is not vlmpc.commands.<name> ("import" is a Python keyword)
+_MODULES: dict[str, str] = {"import": "import_lerobot"}
+
+
+def _module(name: str) -> str:
+    return f"vlmpc.commands.{_MODULES.get(name, name)}"
 
 
 def _available() -> dict[str, str]:
     found = {}
     for name, help_text in COMMANDS.items():
-        if importlib.util.find_spec(f"vlmpc.commands.{name}") is not None:
+        if importlib.util.find_spec(_module(name)) is not None:
             found[name] = help_text
     return found
 
@@ -55,7 +63,7 @@ def build_parser() -> argparse.ArgumentParser:
     parser.add_argument("--version", action="version", version="vlmpc 0.1.0")
     sub = parser.add_subparsers(dest="command", metavar="COMMAND")
     for name, help_text in _available().items():
-        module = importlib.import_module(f"vlmpc.commands.{name}")
+        module = importlib.import_module(_module(name))
         command = sub.add_parser(
             name,
             help=help_text,
@@ -70,12 +78,17 @@ def main(argv: Sequence[str] | None = None) -> int:
     # OpenMP threads that spin while waiting slow torch several-fold on shared cores (measured
     # ~7x at load 8 on 2 cores); set before any command imports torch.
     os.environ.setdefault("OMP_WAIT_POLICY", "PASSIVE")
+    # Freed activations returned to the OS and page-faulted back each step cost a rollout 1.9x
+    # on CPU (docs/results/predictor-speed.md); keep them. VLMPC_MALLOC=system opts out.
+    from vlmpc.devices import keep_freed_memory
+
+    keep_freed_memory()
     parser = build_parser()
     args = parser.parse_args(argv)
     if args.command is None:
         parser.print_help()
         return 0
-    module = importlib.import_module(f"vlmpc.commands.{args.command}")
+    module = importlib.import_module(_module(args.command))
     try:
         return int(module.run(args) or 0)
     except KeyboardInterrupt:

@@ -55,14 +55,14 @@ def test_sigterm_stops_the_workers(tmp_path):
     ]
     proc = subprocess.Popen(cmd, stdout=subprocess.DEVNULL, stderr=subprocess.DEVNULL)
     deadline = time.time() + 120
-    while time.time() < deadline and not list((out / "episodes").glob("ep-*.npz")):
+    while time.time() < deadline and not list((out / "episodes").glob("ep-*")):
         time.sleep(0.5)
     proc.send_signal(signal.SIGTERM)
     proc.wait(timeout=60)
-    count = len(list((out / "episodes").glob("ep-*.npz")))
+    count = len(list((out / "episodes").glob("ep-*")))
     assert 1 <= count < 40
     time.sleep(4)  # orphaned workers would keep writing
-    assert len(list((out / "episodes").glob("ep-*.npz"))) == count
+    assert len(list((out / "episodes").glob("ep-*"))) == count
 
 
 def test_progress_lines_for_logs_without_a_terminal(capsys):

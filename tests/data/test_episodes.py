@@ -72,3 +72,30 @@ def test_split_is_deterministic(tmp_path):
     assert a == store.split(0.25)
     assert len(a[1]) > 0 and len(a[0]) > len(a[1])
     assert not set(a[0]) & set(a[1])
+
+
+def test_version_2_episodes_are_npy_directories_read_as_memory_maps(tmp_path):
+    store = EpisodeStore(tmp_path, META)
+    assert store.meta["format_version"] == 2
+    path = store.write(3, _episode(5, seed=1))
+    assert path.is_dir() and (path / "frames.npy").is_file()
+    assert store.paths() == [path]
+    back = EpisodeStore.load(path, mmap=True)
+    assert isinstance(back.frames, np.memmap) and not back.frames.flags.writeable
+    np.testing.assert_array_equal(back.frames, _episode(5, seed=1).frames)
+    store.write(3, _episode(5, seed=2))  # rewriting replaces the directory whole
+    np.testing.assert_array_equal(EpisodeStore.load(path).frames, _episode(5, seed=2).frames)
+    assert [p.name for p in (tmp_path / "episodes").iterdir()] == [path.name]
+
+
+def test_version_1_stores_stay_readable_and_appendable(tmp_path):
+    import json
+
+    store = EpisodeStore(tmp_path, META)
+    (tmp_path / "meta.json").write_text(json.dumps({**store.meta, "format_version": 1}))
+    old = EpisodeStore(tmp_path, META)  # reopening an old collection keeps its format
+    assert old.version == 1
+    path = old.write(0, _episode())
+    assert path.suffix == ".npz"
+    np.testing.assert_array_equal(old.load(path, mmap=True).frames, _episode().frames)
+    assert json.loads((tmp_path / "meta.json").read_text())["format_version"] == 1

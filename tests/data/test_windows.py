@@ -118,3 +118,17 @@ def test_boxes_travel_with_their_frames() -> None:
         WindowSet(eps, boxes=[boxes[0], boxes[0]])
     with pytest.raises(ValueError, match="1 arrays for 2 episodes"):
         WindowSet(eps, boxes=boxes[:1])
+
+
+def test_memory_mapped_episodes_gather_the_same_batches(tmp_path):
+    eps = [_episode(6, 0), _episode(5, 70)]
+    store = EpisodeStore(tmp_path, {"world": "toy", "image_size": 4, "action_names": ["dx", "dy"]})
+    for k, ep in enumerate(eps):
+        store.write(k, ep)
+    mapped = load_episodes(store.paths())
+    assert all(isinstance(e.frames, np.memmap) for e in mapped)
+    a, b = WindowSet(eps, horizon=2), WindowSet(mapped, horizon=2)
+    idx = np.array([0, 5, 3, 3, 1])
+    for x, y in zip(vars(a.gather(idx)).values(), vars(b.gather(idx)).values(), strict=True):
+        if x is not None:
+            np.testing.assert_array_equal(x, y)

@@ -1,23 +1,28 @@
 """On-disk episode format for predictor training data.
 
-Layout of a store (format version 1)::
+Layout of a store (format version 2; version 1 stores stay readable and writable)::
 
     ROOT/
-      meta.json              {"format_version": 1, "world": "robodesk", "image_size": 64,
+      meta.json              {"format_version": 2, "world": "robodesk", "image_size": 64,
                               "action_names": [...], "action_low": [...], "action_high": [...]}
       episodes/
-        ep-000000.npz        one episode, written atomically (tmp file + rename)
-        ep-000001.npz
+        ep-000000/           one episode (version 2), written atomically (tmp dir + rename)
+          frames.npy  actions.npy  states.npy  info.json
+        ep-000001.npz        one episode (version 1: ``np.savez_compressed``)
         ...
 
-Each ``ep-*.npz`` (``np.savez_compressed``, loaded with ``allow_pickle=False``) holds:
+Arrays (both versions):
 
     frames   (L+1, H, W, 3) uint8    frames[0] is the frame before actions[0]
     actions  (L, A) float32          actions[i] takes frames[i] to frames[i+1]
-    states   (L+1, S) float64        simulator state with each frame
-    task, policy                     0-d unicode arrays
-    seed                             0-d int64
-    action_names                     (A,) unicode
+    states   (L+1, S) float64        simulator state with each frame (S = 0 for imported data)
+    task, policy, seed, action_names in info.json (version 2) or 0-d / 1-d arrays (version 1)
+
+Version 2 keeps the arrays as plain uncompressed ``.npy`` so that ``EpisodeStore.load(...,
+mmap=True)`` memory-maps them: a training set larger than RAM is read from disk page by page as
+batches touch it (the page cache keeps what is hot), instead of being decompressed wholly into
+RAM. It costs disk (64x64 frames compress about 2-3x in npz), not time: a batch reads ~100 KB.
+A store is written in its own version, so an old collection resumes in the old format.
 """
 
 from __future__ import annotations
@@ -25,13 +30,15 @@ from __future__ import annotations
 import hashlib
 import json
 import os
+import shutil
 from dataclasses import dataclass
 from pathlib import Path
-from typing import Any
+from typing import Any, Literal
 
 import numpy as np
 
-FORMAT_VERSION = 1
+FORMAT_VERSION = 2
+READABLE_VERSIONS = (1, 2)
 
 
 @dataclass
@@ -90,7 +97,8 @@ class EpisodeStore:
             meta = {"format_version": FORMAT_VERSION, **meta}
             if meta_path.exists():
                 existing = json.loads(meta_path.read_text())
-                if existing != meta:
+                # an older store keeps its version (and file format) when appended to
+                if {**existing, "format_version": FORMAT_VERSION} != meta:
                     raise ValueError(
                         f"store {self.root} already holds data with different metadata: "
                         f"{existing} != {meta}"
@@ -102,21 +110,28 @@ class EpisodeStore:
         if not meta_path.exists():
             raise FileNotFoundError(f"no episode store at {self.root} (missing meta.json)")
         self.meta: dict[str, Any] = json.loads(meta_path.read_text())
-        if self.meta.get("format_version") != FORMAT_VERSION:
+        self.version = self.meta.get("format_version")
+        if self.version not in READABLE_VERSIONS:
             raise ValueError(
-                f"store {self.root} has format_version {self.meta.get('format_version')}, "
-                f"this vlmpc reads version {FORMAT_VERSION}"
+                f"store {self.root} has format_version {self.version}, "
+                f"this vlmpc reads versions {READABLE_VERSIONS}"
             )
 
     def path_for(self, index: int) -> Path:
-        return self.episode_dir / f"ep-{index:06d}.npz"
+        suffix = ".npz" if self.version == 1 else ""
+        return self.episode_dir / f"ep-{index:06d}{suffix}"
 
     def paths(self) -> list[Path]:
-        return sorted(self.episode_dir.glob("ep-*.npz"))
+        """Every complete episode (npz files and npy directories; not half-written temps)."""
+        found = [p for p in self.episode_dir.glob("ep-*") if p.suffix == ".npz" or p.is_dir()]
+        return sorted(found, key=lambda p: p.stem)
 
     def write(self, index: int, episode: Episode) -> Path:
         """Writes episode ``index`` atomically; an interrupted write leaves no partial file."""
         path = self.path_for(index)
+        if self.version != 1:
+            _write_npy_dir(path, episode)
+            return path
         arrays = {
             "frames": episode.frames,
             "actions": episode.actions.astype(np.float32),
@@ -134,7 +149,12 @@ class EpisodeStore:
         return path
 
     @staticmethod
-    def load(path: Path | str) -> Episode:
+    def load(path: Path | str, mmap: bool = False) -> Episode:
+        """Reads one episode; with ``mmap`` the arrays of a version-2 episode are read-only
+        memory maps (a version-1 npz is always decompressed into RAM)."""
+        path = Path(path)
+        if path.is_dir():
+            return _load_npy_dir(path, mmap)
         try:
             with np.load(path, allow_pickle=False) as z:
                 return Episode(
@@ -159,3 +179,55 @@ class EpisodeStore:
             digest = hashlib.sha256(f"{seed}:{path.name}".encode()).digest()
             (val if digest[0] / 256.0 < val_fraction else train).append(path)
         return train, val
+
+
+def _write_npy_dir(path: Path, episode: Episode) -> None:
+    tmp = path.with_name(f".{path.name}.tmp-{os.getpid()}")
+    if tmp.exists():
+        shutil.rmtree(tmp)
+    tmp.mkdir(parents=True)
+    arrays: dict[str, np.ndarray] = {
+        "frames": np.ascontiguousarray(episode.frames, dtype=np.uint8),
+        "actions": np.ascontiguousarray(episode.actions, dtype=np.float32),
+        "states": np.ascontiguousarray(episode.states, dtype=np.float64),
+    }
+    for name, arr in arrays.items():
+        with open(tmp / f"{name}.npy", "wb") as f:
+            np.save(f, arr, allow_pickle=False)
+            f.flush()
+            os.fsync(f.fileno())
+    info = {
+        "task": episode.task,
+        "policy": episode.policy,
+        "seed": int(episode.seed),
+        "action_names": list(episode.action_names),
+    }
+    (tmp / "info.json").write_text(json.dumps(info))
+    if path.exists():  # rewriting an episode: replace the old directory as a whole
+        old = path.with_name(f".{path.name}.old-{os.getpid()}")
+        os.replace(path, old)
+        os.replace(tmp, path)
+        shutil.rmtree(old)
+    else:
+        os.replace(tmp, path)
+
+
+def _load_npy_dir(path: Path, mmap: bool) -> Episode:
+    mode: Literal["r"] | None = "r" if mmap else None
+    try:
+        info = json.loads((path / "info.json").read_text())
+        arrays = {
+            name: np.load(path / f"{name}.npy", mmap_mode=mode, allow_pickle=False)
+            for name in ("frames", "actions", "states")
+        }
+        return Episode(
+            frames=arrays["frames"],
+            actions=arrays["actions"],
+            states=arrays["states"],
+            task=str(info["task"]),
+            seed=int(info["seed"]),
+            policy=str(info["policy"]),
+            action_names=tuple(str(n) for n in info["action_names"]),
+        )
+    except (OSError, KeyError, ValueError) as err:
+        raise ValueError(f"corrupt or incompatible episode {path}: {err}") from err

@@ -1,4 +1,4 @@
-"""Training windows and multi-step clips for DMVFN-Act, gathered from episodes held in RAM.
+"""Training windows and multi-step clips for DMVFN-Act, gathered from episodes in RAM or on disk.
 
 Indexing (one episode, ``frames`` (L+1, H, W, 3), ``actions`` (L, A); actions[j] takes
 frames[j] to frames[j+1]). A window at time i, with O_t = frames[i], is::
@@ -16,8 +16,12 @@ frame, and candidate a_{t+1} produces O_{t+1}. K = 1 is the teacher-forced train
 With ``start_windows`` an extra window at i = 0 uses frames[0] twice as context and zero past
 actions, like the first planning step of an episode (VP² protocol).
 
-All frames of all episodes are concatenated into one uint8 array and windows are index arrays
-into it, so a batch is a handful of numpy fancy-indexing gathers (no per-sample Python).
+Windows are index arrays into the frames of all episodes numbered in sequence ("global frame
+rows"). The frames stay where each episode keeps them, one array per episode — in RAM or a
+read-only memory map of a version-2 store (`vlmpc.data.episodes`) — so a set larger than RAM
+trains: a batch gathers its rows episode by episode (a Python loop over the episodes the batch
+touches, at most B of them) and reads only those pages from disk. Actions, boxes and coverage
+are small and are concatenated in RAM.
 """
 
 from __future__ import annotations
@@ -110,7 +114,8 @@ class WindowSet:
         _check_per_frame("coverage", coverage, episodes, lambda ep: ep.frames.shape[:3])
         shape = episodes[0].frames.shape[1:]
         dim = episodes[0].actions.shape[1]
-        frames, actions = [], []
+        frames: list[np.ndarray] = []
+        actions = []
         prev_idx, cur_idx, act_idx = [], [], []
         f_off = a_off = 0
         for k, ep in enumerate(episodes):
@@ -136,7 +141,9 @@ class WindowSet:
             act_idx.append(a_off + 2 + np.where(i == 0, -2, i - 2))
             f_off += length + 1
             a_off += length + 2
-        self.frames = np.concatenate(frames)  # (F, H, W, 3)
+        self._frames = frames  # per episode (L_e+1, H, W, 3), possibly memory maps
+        self._frame_offsets = np.cumsum([0] + [f.shape[0] for f in frames]).astype(np.int64)
+        self._image_shape = tuple(int(d) for d in shape)
         self.boxes = None if boxes is None else np.concatenate(boxes).astype(np.float32)  # (F, 4)
         self.coverage = (
             None if coverage is None else np.concatenate(coverage).astype(np.float32)
@@ -153,7 +160,25 @@ class WindowSet:
 
     @property
     def image_shape(self) -> tuple[int, ...]:
-        return tuple(self.frames.shape[1:])
+        return self._image_shape
+
+    @property
+    def num_frames(self) -> int:
+        return int(self._frame_offsets[-1])
+
+    def frames_at(self, rows: np.ndarray) -> np.ndarray:
+        """Frames at global rows ``rows`` (any shape) as ``rows.shape + (H, W, 3)`` uint8."""
+        rows = np.asarray(rows, dtype=np.int64)
+        flat = rows.reshape(-1)
+        episode = np.searchsorted(self._frame_offsets, flat, side="right") - 1
+        out = np.empty((flat.shape[0], *self._image_shape), np.uint8)
+        for e in np.unique(episode):
+            hit = episode == e
+            local = flat[hit] - self._frame_offsets[e]
+            # sorted unique reads touch each page of a memory map once, in file order
+            uniq, inverse = np.unique(local, return_inverse=True)
+            out[hit] = np.asarray(self._frames[e][uniq])[inverse]
+        return out.reshape(*rows.shape, *self._image_shape)
 
     @property
     def action_dim(self) -> int:
@@ -163,11 +188,11 @@ class WindowSet:
         """Windows ``index`` (B,) as one batch."""
         idx = np.asarray(index, dtype=np.int64)
         steps = np.arange(self.horizon)
-        ctx = self.frames[np.stack((self.prev_idx[idx], self.cur_idx[idx]), axis=1)]
+        ctx = self.frames_at(np.stack((self.prev_idx[idx], self.cur_idx[idx]), axis=1))
         a0 = self.act_idx[idx][:, None]
         past = self.action_rows[a0 + np.arange(2)]  # (B, 2, A)
         future = self.action_rows[a0 + 2 + steps]  # (B, K, A)
-        targets = self.frames[self.cur_idx[idx][:, None] + 1 + steps]  # (B, K, H, W, 3)
+        targets = self.frames_at(self.cur_idx[idx][:, None] + 1 + steps)  # (B, K, H, W, 3)
         frame_rows = self.cur_idx[idx][:, None] + np.arange(self.horizon + 1)  # O_t .. O_{t+K}
         boxes = None if self.boxes is None else self.boxes[frame_rows]
         coverage = None if self.coverage is None else self.coverage[frame_rows]
@@ -208,9 +233,12 @@ def _check_per_frame(
             )
 
 
-def load_episodes(paths: Sequence[Path], max_episodes: int | None = None) -> list[Episode]:
-    """Loads episode files with `vlmpc.data.episodes.EpisodeStore.load` (first ``max_episodes``)."""
+def load_episodes(
+    paths: Sequence[Path], max_episodes: int | None = None, mmap: bool = True
+) -> list[Episode]:
+    """Loads episodes with `vlmpc.data.episodes.EpisodeStore.load` (first ``max_episodes``);
+    version-2 episodes are memory-mapped unless ``mmap`` is False."""
     from vlmpc.data.episodes import EpisodeStore
 
     chosen = list(paths) if max_episodes is None else list(paths)[:max_episodes]
-    return [EpisodeStore.load(p) for p in chosen]
+    return [EpisodeStore.load(p, mmap=mmap) for p in chosen]

@@ -18,6 +18,7 @@ from typing import Any
 import numpy as np
 import torch
 
+from vlmpc.devices import keep_freed_memory
 from vlmpc.prediction.checkpoint import load_checkpoint
 from vlmpc.prediction.dmvfn_act import DMVFNAct
 from vlmpc.prediction.normalization import ActionNorm
@@ -124,6 +125,7 @@ class DMVFNActPredictor:
             )
         if chunk_size is not None and chunk_size < 1:
             raise ValueError(f"chunk_size must be >= 1 or None, got {chunk_size}")
+        keep_freed_memory()  # 1.9x on CPU for library users too (vlmpc.devices)
         self.device = torch.device(device)
         self.memory_format = torch.channels_last if channels_last else torch.contiguous_format
         self.model = model.to(self.device).eval()

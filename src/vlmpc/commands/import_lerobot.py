@@ -1,0 +1,90 @@
+"""`vlmpc import lerobot`: convert a LeRobot-layout dataset (v3.0 or v2.1) into a training store.
+
+Examples::
+
+    # the whole `action` vector, 10 fps data kept at 10 fps, 64x64 centred crops
+    vlmpc import lerobot ~/datasets/columbia_pusht --camera observation.images.image \\
+        --out data/pusht
+    # chosen axes, named as the model's: translation deltas and the gripper, at 5 Hz
+    vlmpc import lerobot ~/datasets/berkeley_autolab_ur5 --camera observation.images.image \\
+        --action-keys "action[0]=dx" "action[1]=dy" "action[2]=dz" "action[6]=grip" \\
+        --fps 5 --out data/ur5
+    # absolute end-effector positions turned into per-step deltas
+    vlmpc import lerobot DS --camera observation.images.top \\
+        --action-keys "observation.state[0]=dx" "observation.state[1]=dy" --absolute dx dy \\
+        --out data/ds
+
+The store (one memory-mapped .npy per array and episode) is what `vlmpc train --data` reads;
+a dataset larger than RAM trains from it. Rerunning an interrupted import resumes it. Episodes
+with a corrupt or missing video, or too short to train on, are skipped and listed.
+"""
+
+from __future__ import annotations
+
+import argparse
+from pathlib import Path
+
+
+def add_arguments(p: argparse.ArgumentParser) -> None:
+    p.add_argument("format", choices=["lerobot"], help="dataset layout")
+    p.add_argument("path", type=Path, help="dataset directory (holding meta/info.json)")
+    p.add_argument("--camera", required=True, help="camera feature, e.g. observation.image")
+    p.add_argument("--out", type=Path, required=True, help="episode store to write")
+    p.add_argument(
+        "--action-keys",
+        nargs="+",
+        default=["action"],
+        metavar="KEY[I]=NAME",
+        help="model action axes from dataset columns (default: every column of `action`)",
+    )
+    p.add_argument(
+        "--absolute", nargs="*", default=[], metavar="NAME", help="axes that are absolute poses"
+    )
+    p.add_argument("--size", type=int, default=64, help="frame side in pixels (default 64)")
+    p.add_argument("--fps", type=float, default=None, help="control rate (divides the data's)")
+    p.add_argument("--no-crop", action="store_true", help="squash instead of a centred crop")
+    p.add_argument(
+        "--min-frames", type=int, default=3, help="skip shorter episodes (after resampling)"
+    )
+    p.add_argument("--max-episodes", type=int, default=None, help="convert the first N only")
+    p.add_argument("--no-progress", action="store_true", help="no progress bar")
+
+
+def run(args: argparse.Namespace) -> int:
+    from vlmpc.data.lerobot_import import import_lerobot
+
+    bar, progress = None, None
+    if not args.no_progress:
+        from rich.progress import BarColumn, MofNCompleteColumn, Progress, TextColumn
+
+        bar = Progress(TextColumn("import"), BarColumn(), MofNCompleteColumn())
+        task = bar.add_task("import", total=None)
+
+        def progress(done: int, total: int) -> None:
+            bar.update(task, completed=done, total=total)
+
+        bar.start()
+    try:
+        s = import_lerobot(
+            args.path,
+            args.out,
+            args.camera,
+            args.action_keys,
+            args.absolute,
+            size=args.size,
+            control_fps=args.fps,
+            crop=not args.no_crop,
+            min_frames=args.min_frames,
+            max_episodes=args.max_episodes,
+            progress=progress,
+        )
+    finally:
+        if bar is not None:
+            bar.stop()
+    print(
+        f"{s.written} episodes ({s.frames} frames) written, {s.present} already there, "
+        f"{len(s.skipped)} skipped; action axes {list(s.action_names)}; store {args.out}"
+    )
+    for index, reason in s.skipped:
+        print(f"  skipped episode {index}: {reason}")
+    return 0 if s.written + s.present > 0 else 1
