@@ -15,7 +15,7 @@ def video_file(tmp_path: Path) -> Path:
     """A real 10-frame MJPG video written with OpenCV."""
     path = tmp_path / "scene.avi"
     h, w = VIDEO_SIZE
-    writer = cv2.VideoWriter(str(path), cv2.VideoWriter_fourcc(*"MJPG"), 10.0, (w, h))
+    writer = cv2.VideoWriter(str(path), cv2.VideoWriter.fourcc(*"MJPG"), 10.0, (w, h))
     assert writer.isOpened()
     for i in range(VIDEO_FRAMES):
         writer.write(np.ascontiguousarray(video_frame(i)[:, :, ::-1]))  # OpenCV writes BGR

@@ -1,4 +1,4 @@
-"""The safety layer on the toy world wrapped as a robot: clipping, frame checks, watchdog, signals."""
+"""The safety layer on the toy world as a robot: clipping, frame checks, watchdog, signals."""
 
 from __future__ import annotations
 
@@ -27,7 +27,7 @@ NO_FRAME_CHECKS = {"stale_frame_s": None, "frozen_frames": None, "max_speed_m_s"
 
 def config(**overrides: object) -> SafetyConfig:
     fields: dict[str, object] = {**BOX, **NO_FRAME_CHECKS, "max_step_m": None, "watchdog_s": None}
-    return SafetyConfig(**{**fields, **overrides})  # type: ignore[arg-type]
+    return SafetyConfig(**{**fields, **overrides})  # type: ignore[arg-type,unused-ignore]
 
 
 def place_agent(robot: object, x: float, y: float) -> None:
@@ -45,7 +45,7 @@ class CallLog(FaultInjector):
     fault = "call_log"
 
     def __init__(self, robot: object) -> None:
-        super().__init__(robot)  # type: ignore[arg-type]
+        super().__init__(robot)  # type: ignore[arg-type,unused-ignore]
         self.log: list[str] = []
 
     def stop(self) -> None:
@@ -71,7 +71,7 @@ class CallLog(FaultInjector):
 )
 def test_config_names_the_bad_field(field: str, value: object) -> None:
     with pytest.raises(ValueError, match=field):
-        SafetyConfig(**{field: value})  # type: ignore[arg-type]
+        SafetyConfig(**{field: value})  # type: ignore[arg-type,unused-ignore]
 
 
 def test_ur5_preset_is_a_tabletop_box() -> None:
@@ -94,8 +94,9 @@ def test_action_leaving_the_box_is_clipped_and_recorded() -> None:
         assert robot.observe().tool_position[0] == pytest.approx(0.9)
     (event,) = robot.interventions
     assert event.kind == "workspace" and event.step == 0 and "leaves the box" in event.detail
-    np.testing.assert_allclose(event.requested, [1.0, 0.5])
-    np.testing.assert_allclose(event.applied, [0.5, 0.5])
+    assert event.requested is not None and event.applied is not None
+    np.testing.assert_allclose(event.requested, np.array([1.0, 0.5]))
+    np.testing.assert_allclose(event.applied, np.array([0.5, 0.5]))
     json.dumps([i.to_dict() for i in robot.interventions])  # fit for the episode record
 
 

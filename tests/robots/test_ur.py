@@ -4,6 +4,7 @@ from __future__ import annotations
 
 import importlib.util
 from pathlib import Path
+from typing import Any
 
 import numpy as np
 import pytest
@@ -19,10 +20,10 @@ HOST = "192.168.1.10"
 
 def ur(video_file: Path, fake: FakeRTDE, **kwargs: object) -> URRobot:
     camera = OpenCVCamera(video_file, size=(32, 32))
-    return URRobot(HOST, camera, backend=fake, **kwargs)  # type: ignore[arg-type]
+    return URRobot(HOST, camera, backend=fake, **kwargs)  # type: ignore[arg-type,unused-ignore]
 
 
-def moves(fake: FakeRTDE) -> list[tuple[object, ...]]:
+def moves(fake: FakeRTDE) -> list[tuple[Any, ...]]:
     return [args for name, args in fake.commands if name == "moveL"]
 
 
@@ -66,7 +67,7 @@ def test_a_hanging_move_times_out_and_stops(video_file: Path) -> None:
     fake = FakeRTDE(hang=True)
     robot = ur(video_file, fake, move_timeout_s=0.3)
     robot.connect()
-    with pytest.raises(RobotError, match="did not finish within 0.3 s"):
+    with pytest.raises(RobotError, match=r"did not finish within 0\.3 s"):
         robot.act(np.array([1.0, 0.0, 0.0, 1.0]))
     assert fake.names()[-1] == "stopL"
 
@@ -81,9 +82,7 @@ def test_pose_outside_the_robots_limits_is_not_sent(video_file: Path) -> None:
 
 
 @pytest.mark.parametrize(("which", "hint"), [("receive", "powered on"), ("control", "Remote")])
-def test_refusal_names_host_port_and_what_to_check(
-    video_file: Path, which: str, hint: str
-) -> None:
+def test_refusal_names_host_port_and_what_to_check(video_file: Path, which: str, hint: str) -> None:
     fake = FakeRTDE(refuse={which})
     robot = ur(video_file, fake)
     with pytest.raises(ConnectionRefused) as caught:
@@ -103,7 +102,7 @@ def test_timeouts_connecting_and_reading(video_file: Path) -> None:
     robot = ur(video_file, fake)
     robot.connect()
     fake.time_out.add("read")
-    with pytest.raises(RobotError, match="reading the TCP pose over RTDE .port 30004. failed"):
+    with pytest.raises(RobotError, match=r"reading the TCP pose over RTDE \(port 30004\) failed"):
         robot.observe()
 
 

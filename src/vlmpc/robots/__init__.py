@@ -1,0 +1,53 @@
+"""Robots: the contract a real arm fills, the safety layer it goes through, and the adapters.
+
+The contract (`vlmpc.robots.base`):
+
+- `Robot`: ``name``, a named ``action_space``, ``observation_features`` (name -> shape),
+  ``connect()``, ``observe() -> RobotObservation`` (uint8 (H, W, 3) RGB image,
+  ``proprio["tool_position"]`` (3,) metres in the base frame, ``timestamp`` on
+  ``time.monotonic()`` at capture), ``act(action (A,)) -> the action actually applied``,
+  ``stop()`` (halt now, callable from anywhere), ``disconnect()``, ``is_connected``.
+- `Camera`: ``connect()``, ``read() -> CameraFrame(image, timestamp)``, ``disconnect()``,
+  ``resolution`` (height, width).
+- Errors: `RobotError`; `ConnectionRefused` names host, port and what to check; `SafetyStop`
+  names the check that fired and its values.
+
+Modules: ``safety`` (`SafeRobot`, `SafetyConfig`, the `UR5_TABLETOP` preset, `Intervention`),
+``sim`` (`SimulatedRobot`: any vlmpc world as a Robot), ``faults`` (fault injectors for tests and
+rehearsals), ``ur`` (UR5 / UR5e through ur_rtde, extra ``ur``), ``cameras`` (`OpenCVCamera`,
+`RealSenseCamera`, extra ``realsense``), ``factory`` (`make_robot`, `make_camera`, the ``ROBOTS``
+and ``CAMERAS`` registries), ``env`` (`RobotEnv`: a robot through the episode loop's env
+interface), ``tool_space`` (the (dx, dy, dz, grip) action shared with the simulated UR5 world).
+
+Every real arm runs as ``with make_robot("ur", host, "opencv:0") as robot: ...``: the factory
+wraps it in `SafeRobot`, whose context manager connects, installs the SIGINT / SIGTERM handlers
+(stop, then disconnect) and always stops and disconnects on the way out.
+"""
+
+from vlmpc.robots.base import (
+    Camera,
+    CameraFrame,
+    ConnectionRefused,
+    Robot,
+    RobotError,
+    RobotObservation,
+    SafetyStop,
+)
+from vlmpc.robots.limits import UR5_TABLETOP, Intervention, SafetyConfig
+from vlmpc.robots.safety import SafeRobot
+from vlmpc.robots.sim import SimulatedRobot
+
+__all__ = [
+    "UR5_TABLETOP",
+    "Camera",
+    "CameraFrame",
+    "ConnectionRefused",
+    "Intervention",
+    "Robot",
+    "RobotError",
+    "RobotObservation",
+    "SafeRobot",
+    "SafetyConfig",
+    "SafetyStop",
+    "SimulatedRobot",
+]

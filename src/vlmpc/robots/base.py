@@ -39,13 +39,14 @@ class ConnectionRefused(RobotError):
     """A robot or camera refused the connection.
 
     The message names the host and port that were tried and what to check, e.g.
-    ``"UR at 192.168.1.10:30004 refused the RTDE connection: check that ..."``.
+    ``"UR (RTDE receive) at 192.168.1.10:30004 refused the connection: check that ..."``.
     """
 
     def __init__(self, host: str, port: int, what: str, check: str, reason: str = "") -> None:
         self.host = host
         self.port = port
-        why = f" ({' '.join(reason.split())})" if reason else ""  # one line, whatever the driver said
+        # one line, whatever the driver said
+        why = f" ({' '.join(reason.split())})" if reason else ""
         super().__init__(f"{what} at {host}:{port} refused the connection{why}: check {check}")
 
 
