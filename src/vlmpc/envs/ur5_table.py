@@ -1,0 +1,664 @@
+"""The simulated UR5 tabletop (paper Sec. V-C, Fig. 7) behind `Env`: four tasks, tool-space actions.
+
+Our own MuJoCo world (scene in `ur5_scene`, tasks in `ur5_tasks`, solvers in `ur5_solvers`).
+
+Control (10 Hz): an action (dx, dy, dz, grip) ∈ [−1, 1]⁴ (`TOOL_SPACE`) moves the tool target by
+(dx, dy, dz) · ``METRES_PER_UNIT`` (3 cm), clipped to the workspace ``TOOL_LO``..``TOOL_HI``;
+damped least squares on the "tcp" site Jacobian (position and orientation: the gripper points
+straight down with a fixed yaw) turns the target into six joint set-points, ramped over the
+first ``RAMP_SUBSTEPS`` of ``SUBSTEPS`` physics steps of ``TIMESTEP``. A target the arm cannot
+reach is replaced by the closest pose the IK finds. grip > 0 opens the jaws, ≤ 0 closes them.
+
+Grasping: closing the jaws (an open → closed change) while a graspable object's grasp point
+(banana: its centre, towel: its middle strip) lies between them welds it to the hand (a MuJoCo
+weld equality, activated with the current relative pose); opening releases it. The towel's
+outer strips swing on their hinges under the held middle strip. This stands in for friction
+grasps of thin cloth, which rigid jaws cannot pinch off a flat table.
+
+Wiping: every ``WIPE_EVERY`` physics steps, a water cell whose centre is within
+``WIPE_REACH`` of a towel strip (an oriented box) while the towel is held becomes wiped: it is
+hidden (alpha 0), so the tablecloth shows. The lamp latches on once its switch is pressed
+1 cm-deep; the bulb's material turns emissive and a spot light in the shade switches on.
+
+State (`get_state`): MuJoCo's integration state and warm start, then ``EXTRA`` values: the
+tool target (3), grip open (1), attached object (1: −1 none, else index in ``GRASPABLE``), its
+pose in the hand (7), lamp on (1), tablecloth index (1), water patch centre (2, a static body),
+wiped mask (``WATER_GRID``², zeros without water). Restoring it reproduces the world exactly.
+
+A non-finite physics state (or MuJoCo's bad-acceleration reset) ends the episode: that step and
+every later one return ``success=False`` with ``info["unstable"] = info["done"] = True``, the
+world restored to its last finite state; ``reset`` clears it.
+
+``Observation.privileged`` (oracle VLM, metres in the world frame; boxes in pixels of
+``obs.image``): "world" = "ur5_table", "task", "instruction", "tablecloth", "positions"
+(objects, "switch", "bulb", "end_effector", "tool_target" and the scripted solver's
+"subgoal_next"), "subgoal_object" (entity boxed as s_t), "subgoal_grip" (0 open, 1 closed),
+"subgoal_fixed" (the sub-goal is a place), "subgoal_label", "interference" (("bottle",) in
+wipe_water), "attached", "lamp_on", "wiped_fraction", "boxes" (segmentation: visible pixels;
+entities "end_effector" and the task's objects) and "success".
+"""
+
+from __future__ import annotations
+
+import os
+import time
+from typing import Any
+
+os.environ.setdefault("MUJOCO_GL", "egl")
+
+import mujoco as mj
+import numpy as np
+
+from vlmpc.envs.base import StepOutcome
+from vlmpc.envs.ur5_scene import (
+    BOWL_INNER_RADIUS,
+    BOWL_WALL_TOP,
+    FINGER_CLOSED,
+    FINGER_OPEN,
+    OBJECTS,
+    SWITCH_POS,
+    TABLECLOTHS,
+    WATER_CELL,
+    WATER_GRID,
+    build_mjcf,
+)
+from vlmpc.envs.ur5_solvers import ORACLE_GUIDES, plan
+from vlmpc.envs.ur5_tasks import (
+    BOTTLE_MAX_TILT_DEG,
+    BULB_MIN_PIXELS,
+    LIFT_HEIGHT,
+    SWITCH_PRESSED,
+    TASKS,
+    WIPE_FRACTION,
+    check_tablecloth,
+    check_task,
+    default_instruction,
+    instructions,
+    sample_layout,
+    tablecloth_for_trial,
+)
+from vlmpc.robots.tool_space import METRES_PER_UNIT, TOOL_SPACE
+from vlmpc.types import Box, Observation, Task
+
+__all__ = [
+    "EPISODE_STEPS",
+    "ORACLE_GUIDES",
+    "TASKS",
+    "UR5TableEnv",
+    "instructions",
+    "tablecloth_for_trial",
+]
+
+TIMESTEP = 0.004
+SUBSTEPS = 25  # 25 × 4 ms = 0.1 s: 10 Hz control
+RAMP_SUBSTEPS = 15
+EPISODE_STEPS = 60
+WIPE_EVERY = 5
+WIPE_REACH = 0.012
+TOOL_LO = np.array([0.25, -0.40, 0.012])
+TOOL_HI = np.array([0.85, 0.40, 0.40])
+GRASPABLE = ("banana", "towel")
+GRASP_ZONE = np.array([0.03, FINGER_CLOSED + FINGER_OPEN, 0.03])  # |x|, |y|, |z| in the hand
+DOWN = np.array([[1.0, 0.0, 0.0], [0.0, -1.0, 0.0], [0.0, 0.0, -1.0]])  # tool frame, world
+Q_SEED = np.array([0.0, -1.2, 1.8, -2.2, -1.5708, -1.5708])
+REACH_TOL = 0.002  # m: IK residual above which a pose counts as unreachable
+N_CELLS = WATER_GRID * WATER_GRID
+EXTRA = 3 + 1 + 1 + 7 + 1 + 1 + 2 + N_CELLS
+
+
+def _quat(mat: np.ndarray) -> np.ndarray:
+    q = np.empty(4)
+    mj.mju_mat2Quat(q, np.ascontiguousarray(mat, dtype=np.float64).reshape(9))
+    return q
+
+
+def _yaw_quat(yaw: float) -> np.ndarray:
+    return np.array([np.cos(yaw / 2.0), 0.0, 0.0, np.sin(yaw / 2.0)])
+
+
+class UR5TableEnv:
+    """The UR5 tabletop behind the `Env` protocol.
+
+    Args:
+        task: one of `TASKS`.
+        image_size: side of the square observation, in [32, 512] (default 64, the planner's).
+        tablecloth: a colour of `ur5_scene.TABLECLOTHS` ("grey", "green", "brown").
+        instruction: a fixed instruction; None draws a paraphrase per seeded reset.
+        boxes: attach segmentation boxes to each observation's privileged information.
+        timestep, substeps: physics settings (a control step lasts timestep · substeps).
+        shadows, offsamples: render settings (see `docs/results/ur5_table` for their cost).
+    """
+
+    action_space = TOOL_SPACE
+
+    def __init__(
+        self,
+        task: str = "put_banana",
+        image_size: int = 64,
+        tablecloth: str = "grey",
+        instruction: str | None = None,
+        boxes: bool = True,
+        timestep: float = TIMESTEP,
+        substeps: int = SUBSTEPS,
+        shadows: bool = False,
+        offsamples: int = 0,
+    ) -> None:
+        self.task = check_task(task)
+        if not 32 <= image_size <= 512:
+            raise ValueError(f"image_size must be in [32, 512], got {image_size}")
+        check_tablecloth(tablecloth)
+        if not (0.0005 <= timestep <= 0.01 and 5 <= substeps <= 200):
+            raise ValueError("timestep must be in [0.0005, 0.01] s and substeps in [5, 200]")
+        self.image_size = image_size
+        self.objects = OBJECTS[task]
+        self.substeps, self.ramp = substeps, max(1, round(substeps * RAMP_SUBSTEPS / SUBSTEPS))
+        xml = build_mjcf(
+            self.objects, TABLECLOTHS[tablecloth], timestep, "articulated", shadows, offsamples
+        )
+        self.model = mj.MjModel.from_xml_string(xml)
+        self.data = mj.MjData(self.model)
+        self._ik_data = mj.MjData(self.model)
+        m = self.model
+        self._arm_q = np.array([m.joint(f"j{i}").qposadr[0] for i in range(1, 7)])
+        self._arm_v = np.array([m.joint(f"j{i}").dofadr[0] for i in range(1, 7)])
+        self._finger_q = np.array([m.joint(f"finger_{s}").qposadr[0] for s in ("left", "right")])
+        self._tcp = m.site("tcp").id
+        self._switch = int(m.joint("switch").qposadr[0]) if "lamp" in self.objects else -1
+        self._free = {
+            o: (int(m.joint(o).qposadr[0]), int(m.joint(o).dofadr[0]))
+            for o in self.objects
+            if o != "water"
+        }
+        self._body_geoms = self._geoms_by_entity()
+        self._towel_geoms = np.array(
+            [g for g in range(m.ngeom) if (m.geom(g).name or "").startswith("towel")], dtype=int
+        )
+        self._cells = np.array(
+            [m.geom(f"water_{i}_{j}").id for i in range(WATER_GRID) for j in range(WATER_GRID)]
+            if "water" in self.objects
+            else [],
+            dtype=int,
+        )
+        self._cell_rgba = m.geom_rgba[self._cells].copy() if self._cells.size else None
+        self._state_spec = mj.mjtState.mjSTATE_INTEGRATION | mj.mjtState.mjSTATE_WARMSTART
+        self._renderers: dict[tuple[Any, ...], mj.Renderer] = {}
+        self.render_enabled = True  # False: black frames (solvers, checks that need no pixels)
+        self.with_boxes = boxes
+        self._fixed_text = instruction
+        self.instruction = instruction or default_instruction(task)
+        self.tablecloth = tablecloth
+        self.rejected_starts: dict[str, int] = {"overlap": 0, "unreachable": 0}
+        self.steps = 0
+        self.last_step_timing: dict[str, float] = {}
+        self._clear_extras()
+        self.failed = False
+        self._bulb_cache: tuple[int, bool] | None = None
+        self._version = 0
+        self.reset(seed=0)
+
+    # -- extras ------------------------------------------------------------------------------
+    def _clear_extras(self) -> None:
+        self.tool_target = np.array([0.45, 0.0, 0.20])
+        self.grip_open = True
+        self.attached = -1
+        self.rel = np.array([0.0, 0.0, 0.0, 1.0, 0.0, 0.0, 0.0])
+        self.lamp_on = False
+        self.wiped = np.zeros(N_CELLS, dtype=bool)
+
+    def current_task(self) -> Task:
+        """The `Task` of the current episode (name, instruction text)."""
+        return Task(name=self.task, instruction=self.instruction)
+
+    def set_tablecloth(self, name: str) -> None:
+        """Recolours the tablecloth (visual only); unknown names raise a one-line ValueError."""
+        rgb = check_tablecloth(name)
+        self.model.mat_rgba[self.model.material("tablecloth").id, :3] = rgb
+        self.tablecloth = name
+        self._version += 1
+
+    # -- state -------------------------------------------------------------------------------
+    def get_state(self) -> np.ndarray:
+        size = mj.mj_stateSize(self.model, self._state_spec)
+        phys = np.empty(size, dtype=np.float64)
+        mj.mj_getState(self.model, self.data, phys, self._state_spec)
+        water = self.model.body("water").pos[:2] if "water" in self.objects else np.zeros(2)
+        extra = np.concatenate(
+            [
+                self.tool_target,
+                [float(self.grip_open), float(self.attached)],
+                self.rel,
+                [float(self.lamp_on), float(tuple(TABLECLOTHS).index(self.tablecloth))],
+                water,
+                self.wiped.astype(np.float64),
+            ]
+        )
+        return np.concatenate([phys, extra])
+
+    def set_state(self, state: np.ndarray) -> None:
+        size = mj.mj_stateSize(self.model, self._state_spec)
+        state = np.asarray(state, dtype=np.float64)
+        if state.shape != (size + EXTRA,):
+            raise ValueError(
+                f"state must have shape ({size + EXTRA},) as from get_state(), got {state.shape}"
+            )
+        mj.mj_setState(self.model, self.data, state[:size], self._state_spec)
+        e = state[size:]
+        self.tool_target = e[0:3].copy()
+        self.grip_open, self.attached = bool(e[3] > 0.5), round(float(e[4]))
+        self.rel = e[5:12].copy()
+        if self.attached >= 0:  # eq_active came with the physics state; the weld pose did not
+            eq = self.model.equality(f"hold_{GRASPABLE[self.attached]}").id
+            self.model.eq_data[eq, 3:10] = self.rel
+        self._set_lamp(bool(e[12] > 0.5))
+        self.set_tablecloth(tuple(TABLECLOTHS)[round(float(e[13]))])
+        if "water" in self.objects:
+            self.model.body("water").pos[:2] = e[14:16]
+        self._set_wiped(e[16:] > 0.5)
+        mj.mj_forward(self.model, self.data)
+        self._version += 1
+
+    def _set_lamp(self, on: bool) -> None:
+        self.lamp_on = on
+        if "lamp" in self.objects:
+            m = self.model
+            m.geom_matid[m.geom("bulb").id] = m.material("bulb_on" if on else "bulb_off").id
+            m.light_active[m.light("lamp_light").id] = on
+
+    def _set_wiped(self, mask: np.ndarray) -> None:
+        self.wiped = np.asarray(mask, dtype=bool).copy()
+        if self._cells.size and self._cell_rgba is not None:
+            rgba = self._cell_rgba.copy()
+            rgba[self.wiped, 3] = 0.0
+            self.model.geom_rgba[self._cells] = rgba
+
+    # -- kinematics --------------------------------------------------------------------------
+    def ik(self, target: np.ndarray, seed: np.ndarray, iters: int = 40) -> tuple[np.ndarray, float]:
+        """Joint angles (6,) putting the tcp at ``target`` (3,) pointing down, and the residual (m).
+
+        Damped least squares on the site Jacobian (position and orientation), from ``seed``.
+        """
+        m, d = self.model, self._ik_data
+        jp, jr = np.zeros((3, m.nv)), np.zeros((3, m.nv))
+        q = np.array(seed, dtype=np.float64)
+        err = np.inf
+        for _ in range(iters):
+            d.qpos[self._arm_q] = q
+            mj.mj_kinematics(m, d)
+            mj.mj_comPos(m, d)
+            ep = target - d.site_xpos[self._tcp]
+            rot = d.site_xmat[self._tcp].reshape(3, 3)
+            er = 0.5 * (
+                np.cross(rot[:, 0], DOWN[:, 0])
+                + np.cross(rot[:, 1], DOWN[:, 1])
+                + np.cross(rot[:, 2], DOWN[:, 2])
+            )
+            err = float(np.linalg.norm(ep))
+            if err < 1e-5 and np.linalg.norm(er) < 1e-4:
+                break
+            mj.mj_jacSite(m, d, jp, jr, self._tcp)
+            jac = np.vstack([jp, jr])[:, self._arm_v]
+            e = np.concatenate([np.clip(ep, -0.1, 0.1), er])
+            q = q + jac.T @ np.linalg.solve(jac @ jac.T + 1e-4 * np.eye(6), e)
+        return q, err
+
+    def fk(self, q: np.ndarray) -> np.ndarray:
+        """The tcp position (3,) at joint angles ``q`` (6,)."""
+        d = self._ik_data
+        d.qpos[self._arm_q] = q
+        mj.mj_kinematics(self.model, d)
+        return d.site_xpos[self._tcp].copy()
+
+    def reachable(self, point: np.ndarray) -> bool:
+        """Whether the tool reaches ``point`` (3,) pointing down: inside the workspace box
+        ``TOOL_LO``..``TOOL_HI`` and an IK residual under 2 mm."""
+        if np.any(point < TOOL_LO) or np.any(point > TOOL_HI):
+            return False
+        return self.ik(np.asarray(point, dtype=np.float64), Q_SEED, iters=80)[1] < REACH_TOL
+
+    # -- positions ---------------------------------------------------------------------------
+    def positions(self) -> dict[str, np.ndarray]:
+        """World positions (3,) in metres: objects, "switch", "bulb", "end_effector"."""
+        d, m = self.data, self.model
+        pos = {o: d.xpos[m.body(o).id].copy() for o in self.objects}
+        if "lamp" in self.objects:
+            pos["switch"] = d.geom_xpos[m.geom("switch").id].copy()
+            pos["bulb"] = d.geom_xpos[m.geom("bulb").id].copy()
+        pos["end_effector"] = d.site_xpos[self._tcp].copy()
+        return pos
+
+    def wiped_fraction(self) -> float:
+        """Share of the water cells wiped, in [0, 1] (0 without water)."""
+        return float(self.wiped.mean()) if self._cells.size else 0.0
+
+    def bottle_upright(self) -> bool:
+        """Whether the bottle's axis is within ``BOTTLE_MAX_TILT_DEG`` of vertical."""
+        if "bottle" not in self.objects:
+            return True
+        z = self.data.xmat[self.model.body("bottle").id].reshape(3, 3)[2, 2]
+        return bool(z >= np.cos(np.deg2rad(BOTTLE_MAX_TILT_DEG)))
+
+    def banana_in_bowl(self) -> bool:
+        """Banana centre inside the bowl (axis distance, below the rim) and not held."""
+        if "banana" not in self.objects or self.attached == GRASPABLE.index("banana"):
+            return False
+        p = self.positions()
+        dxy = float(np.linalg.norm(p["banana"][:2] - p["bowl"][:2]))
+        dz = float(p["banana"][2] - p["bowl"][2])
+        return dxy <= BOWL_INNER_RADIUS - 0.015 and 0.0 < dz < BOWL_WALL_TOP
+
+    def bulb_visible(self) -> bool:
+        """Whether at least ``BULB_MIN_PIXELS`` of the bulb show in the observation frame."""
+        if "lamp" not in self.objects:
+            return False
+        if self._bulb_cache is not None and self._bulb_cache[0] == self._version:
+            return self._bulb_cache[1]
+        ids = self._segmentation((self.image_size, self.image_size))
+        seen = int(np.count_nonzero(ids == self.model.geom("bulb").id)) >= BULB_MIN_PIXELS
+        self._bulb_cache = (self._version, seen)
+        return seen
+
+    def is_success(self) -> bool:
+        if self.failed:
+            return False
+        if self.task == "grasp_towel":
+            held = self.attached == GRASPABLE.index("towel")
+            return held and float(self.positions()["towel"][2]) >= LIFT_HEIGHT
+        if self.task == "put_banana":
+            return self.grip_open and self.banana_in_bowl()
+        if self.task == "turn_on_lamp":
+            return self.lamp_on and self.bulb_visible()
+        return self.wiped_fraction() >= WIPE_FRACTION and self.bottle_upright()
+
+    # -- episode -----------------------------------------------------------------------------
+    def reset(self, seed: int | None = None, state: np.ndarray | None = None) -> Observation:
+        """A seeded random start (objects, tool, wording), or a saved ``state``."""
+        self.steps, self.failed = 0, False
+        if state is not None:
+            self.set_state(state)
+            return self.observe()
+        rng = np.random.default_rng(seed)
+        self.instruction = self._fixed_text or instructions(self.task, rng)
+        while True:
+            poses, overlaps = sample_layout(self.task, rng)
+            self.rejected_starts["overlap"] += overlaps
+            tool = np.array([rng.uniform(0.40, 0.50), rng.uniform(-0.10, 0.10), 0.20])
+            if self._place(poses, tool):
+                break
+            self.rejected_starts["unreachable"] += 1
+        return self.observe()
+
+    def _needed_poses(self, poses: dict[str, np.ndarray]) -> list[np.ndarray]:
+        """Tool points (3,) the task needs for this layout (checked for reach)."""
+        pts = []
+        for name, (x, y, yaw) in poses.items():
+            if name in ("towel", "banana"):
+                pts += [np.array([x, y, 0.012]), np.array([x, y, 0.15])]
+            elif name == "bowl":
+                pts.append(np.array([x, y, 0.12]))
+            elif name == "lamp":
+                c, s = np.cos(yaw), np.sin(yaw)
+                sx, sy = SWITCH_POS
+                p = np.array([x + c * sx - s * sy, y + s * sx + c * sy])
+                pts += [np.array([p[0], p[1], 0.03]), np.array([p[0], p[1], 0.15])]
+            elif name == "water":
+                h = WATER_GRID * WATER_CELL / 2 + 0.03
+                pts += [np.array([x + dx, y + dy, 0.015]) for dx in (-h, h) for dy in (-h, h)]
+        return pts
+
+    def _place(self, poses: dict[str, np.ndarray], tool: np.ndarray) -> bool:
+        """Puts the objects and the arm at a start; False if the arm cannot reach it."""
+        if not all(self.reachable(p) for p in [tool, *self._needed_poses(poses)]):
+            return False
+        m, d = self.model, self.data
+        mj.mj_resetData(m, d)
+        self._clear_extras()
+        self._set_lamp(False)
+        self._set_wiped(np.zeros(N_CELLS, dtype=bool))
+        for name, (x, y, yaw) in poses.items():
+            if name == "water":
+                m.body("water").pos[:2] = (x, y)
+                continue
+            qa, _ = self._free[name]
+            d.qpos[qa : qa + 3] = (x, y, m.body(name).pos[2])
+            d.qpos[qa + 3 : qa + 7] = _yaw_quat(float(yaw))
+        q, _ = self.ik(tool, Q_SEED, iters=80)
+        d.qpos[self._arm_q] = q
+        d.ctrl[:6] = q
+        d.qpos[self._finger_q] = FINGER_OPEN
+        d.ctrl[6:8] = FINGER_OPEN
+        self.tool_target = tool.copy()
+        for _ in range(50):  # let the objects settle on the table (0.2 s)
+            mj.mj_step(m, d)
+        mj.mj_forward(m, d)
+        self._version += 1
+        return True
+
+    def step(self, action: np.ndarray) -> StepOutcome:
+        arr = self.action_space.validate(action)
+        act, clipped = self.action_space.clip(arr)
+        if self.failed:
+            return self._failure(act, clipped)
+        t0 = time.perf_counter()
+        before = self.get_state()
+        warn0 = int(self.data.warning[mj.mjtWarning.mjWARN_BADQACC].number)
+        target = np.clip(self.tool_target + act[:3] * METRES_PER_UNIT, TOOL_LO, TOOL_HI)
+        start = self.data.ctrl[:6].copy()
+        goal, err = self.ik(target, start)
+        if err > REACH_TOL:  # out of reach: aim at the closest pose the IK found
+            target = self.fk(goal)
+        self.tool_target = target
+        want_open = bool(act[3] > 0)
+        if self.grip_open and not want_open:
+            self._try_grasp()
+        elif want_open and not self.grip_open:
+            self.attached = -1
+            self._set_weld()
+        self.grip_open = want_open
+        self.data.ctrl[6:8] = self._finger_target()
+        m, d = self.model, self.data
+        for k in range(self.substeps):
+            d.ctrl[:6] = start + min(1.0, (k + 1) / self.ramp) * (goal - start)
+            mj.mj_step(m, d)
+            if self._cells.size and (k + 1) % WIPE_EVERY == 0:
+                mj.mj_kinematics(m, d)
+                self._wipe()
+            if self._switch >= 0 and not self.lamp_on and d.qpos[self._switch] <= SWITCH_PRESSED:
+                self._set_lamp(True)
+        bad = int(d.warning[mj.mjtWarning.mjWARN_BADQACC].number) > warn0
+        if bad or not (np.isfinite(d.qpos).all() and np.isfinite(d.qvel).all()):
+            self.set_state(before)
+            self.failed = True
+            return self._failure(act, clipped)
+        mj.mj_forward(m, d)
+        self.steps += 1
+        self._version += 1
+        t1 = time.perf_counter()
+        obs = self.observe()
+        self.last_step_timing["physics"] = t1 - t0
+        info = {
+            "clipped": clipped,
+            "action": act,
+            "target": target.copy(),
+            "ik_error": err,
+            "unstable": False,
+            "done": False,
+            "timing": dict(self.last_step_timing),
+        }
+        return StepOutcome(observation=obs, success=self.is_success(), info=info)
+
+    def _failure(self, act: np.ndarray, clipped: bool) -> StepOutcome:
+        self.steps += 1
+        info = {"clipped": clipped, "action": act, "unstable": True, "done": True}
+        return StepOutcome(observation=self.observe(), success=False, info=info)
+
+    def _finger_target(self) -> float:
+        if self.grip_open:
+            return FINGER_OPEN
+        if self.attached >= 0:  # rest the jaws on the held object
+            return 0.012 if GRASPABLE[self.attached] == "banana" else 0.0
+        return 0.0
+
+    def _hand_pose(self) -> tuple[np.ndarray, np.ndarray]:
+        return self.data.site_xpos[self._tcp].copy(), self.data.site_xmat[self._tcp].reshape(3, 3)
+
+    def _try_grasp(self) -> None:
+        """Welds the first graspable object whose grasp point is between the jaws to the hand."""
+        tcp, rot = self._hand_pose()
+        hand = self.model.body("hand").id
+        for i, name in enumerate(GRASPABLE):
+            if name not in self._free:
+                continue
+            bid = self.model.body(name).id
+            if np.all(np.abs(rot.T @ (self.data.xpos[bid] - tcp)) <= GRASP_ZONE):
+                q_inv, q_rel = np.empty(4), np.empty(4)
+                mj.mju_negQuat(q_inv, self.data.xquat[hand])
+                mj.mju_mulQuat(q_rel, q_inv, self.data.xquat[bid])
+                local = rot.T @ (self.data.xpos[bid] - self.data.xpos[hand])
+                self.attached = i
+                self.rel = np.concatenate([local, q_rel])
+                self._set_weld()
+                return
+
+    def _set_weld(self) -> None:
+        """Activates the weld of the attached object (its pose in the hand: ``rel``), only it."""
+        for i, name in enumerate(GRASPABLE):
+            if name not in self._free:
+                continue
+            eq = self.model.equality(f"hold_{name}").id
+            if i == self.attached:
+                self.model.eq_data[eq, 3:10] = self.rel
+            self.data.eq_active[eq] = int(i == self.attached)
+
+    def _wipe(self) -> None:
+        """Marks the cells a held towel's strips touch (geom poses must be current)."""
+        if self.attached != GRASPABLE.index("towel"):
+            return
+        m, d = self.model, self.data
+        centres = d.geom_xpos[self._cells]  # (C, 3)
+        hit = np.zeros(len(self._cells), dtype=bool)
+        for g in self._towel_geoms:
+            rot = d.geom_xmat[g].reshape(3, 3)
+            local = (centres - d.geom_xpos[g]) @ rot  # (C, 3) in the strip's frame
+            gap = np.maximum(np.abs(local) - m.geom_size[g], 0.0)
+            hit |= np.linalg.norm(gap, axis=1) <= WIPE_REACH
+        if np.any(hit & ~self.wiped):
+            self._set_wiped(self.wiped | hit)
+
+    # -- frames and privileged information (see `ur5_view`) -----------------------------------
+    def _geoms_by_entity(self) -> dict[str, np.ndarray]:
+        return geoms_by_entity(self.model, self.objects)
+
+    def _renderer(self, height: int, width: int, segmentation: bool = False) -> mj.Renderer:
+        key = (height, width, segmentation)
+        if key not in self._renderers:
+            r = mj.Renderer(self.model, height, width)
+            if segmentation:
+                r.enable_segmentation_rendering()
+            self._renderers[key] = r
+        return self._renderers[key]
+
+    def _segmentation(self, size: tuple[int, int]) -> np.ndarray:
+        """(H, W) geom id of every pixel of the front camera, −1 where no geom is seen."""
+        r = self._renderer(size[0], size[1], segmentation=True)
+        r.update_scene(self.data, "front")
+        seg = r.render()
+        return np.where(seg[..., 1] == int(mj.mjtObj.mjOBJ_GEOM), seg[..., 0], -1)
+
+    def render(self, size: int | None = None) -> np.ndarray:
+        """An RGB frame of the front camera, uint8 (S, S, 3); S defaults to ``image_size``."""
+        s = self.image_size if size is None else size
+        if not 16 <= s <= 640:
+            raise ValueError(f"frame size must be in [16, 640], got {s}")
+        r = self._renderer(s, s)
+        r.update_scene(self.data, "front")
+        return r.render().copy()
+
+    def render_view(self, size: int = 256) -> np.ndarray:
+        """A larger frame for videos, uint8 (size, size, 3)."""
+        return self.render(size)
+
+    def boxes(self) -> dict[str, Box]:
+        """Boxes (xyxy pixels of the observation) of the visible entities, from segmentation."""
+        return segmentation_boxes(self._segmentation((self.image_size,) * 2), self._body_geoms)
+
+    def privileged(self) -> dict[str, Any]:
+        """Simulator knowledge for the oracle VLM (see the module docstring)."""
+        positions = self.positions()
+        p = plan(self.task, self)
+        positions["tool_target"] = self.tool_target.copy()
+        positions["subgoal_next"] = p.next.copy()
+        if "water" in self.objects:
+            positions["water"] = self.data.xpos[self.model.body("water").id].copy()
+        priv: dict[str, Any] = {
+            "world": "ur5_table",
+            "task": self.task,
+            "instruction": self.instruction,
+            "tablecloth": self.tablecloth,
+            "positions": positions,
+            "subgoal_object": p.entity,
+            "subgoal_grip": p.grip,
+            "subgoal_fixed": p.fixed,
+            "subgoal_label": p.label,
+            "interference": ("bottle",) if "bottle" in self.objects else (),
+            "attached": GRASPABLE[self.attached] if self.attached >= 0 else None,
+            "grip_open": self.grip_open,
+            "lamp_on": self.lamp_on,
+            "wiped_fraction": self.wiped_fraction(),
+            "unstable": self.failed,
+            "success": self.is_success(),
+        }
+        if self.with_boxes:
+            priv["boxes"] = self.boxes()
+        return priv
+
+    def observe(self) -> Observation:
+        t0 = time.perf_counter()
+        if self.render_enabled:
+            image = self.render()
+        else:
+            image = np.zeros((self.image_size, self.image_size, 3), dtype=np.uint8)
+        t1 = time.perf_counter()
+        priv = self.privileged()
+        t2 = time.perf_counter()
+        self.last_step_timing.update(render=t1 - t0, privileged=t2 - t1)
+        return Observation(image=image, state=self.get_state(), step=self.steps, privileged=priv)
+
+    def close(self) -> None:
+        for r in self._renderers.values():
+            r.close()
+        self._renderers = {}
+
+    def __enter__(self) -> UR5TableEnv:
+        return self
+
+    def __exit__(self, *exc: object) -> None:
+        self.close()
+
+
+def geoms_by_entity(model: mj.MjModel, objects: tuple[str, ...]) -> dict[str, np.ndarray]:
+    """Geom ids per boxed entity: each object's body subtree and "end_effector" (the hand)."""
+    parent = model.body_parentid
+
+    def under(body: int, root: int) -> bool:
+        while body > 0:
+            if body == root:
+                return True
+            body = int(parent[body])
+        return False
+
+    out: dict[str, np.ndarray] = {}
+    for name in (*objects, "end_effector"):
+        root = model.body("hand" if name == "end_effector" else name).id
+        ids = [g for g in range(model.ngeom) if under(int(model.geom_bodyid[g]), root)]
+        out[name] = np.array(ids, dtype=int)
+    return out
+
+
+def segmentation_boxes(ids: np.ndarray, entities: dict[str, np.ndarray]) -> dict[str, Box]:
+    """Boxes of every entity with visible pixels in the (H, W) geom-id image ``ids``."""
+    out: dict[str, Box] = {}
+    for name, geoms in entities.items():
+        rows, cols = np.nonzero(np.isin(ids, geoms))
+        if rows.size:
+            out[name] = Box(cols.min(), rows.min(), cols.max() + 1.0, rows.max() + 1.0)
+    return out
