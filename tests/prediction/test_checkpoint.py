@@ -72,8 +72,67 @@ def test_architecture_mismatch(tmp_path) -> None:
     data = json.loads(cfg_path.read_text())
     data["model"]["width"] = 0.5
     cfg_path.write_text(json.dumps(data))
-    with pytest.raises(ValueError, match="do not match"):
+    with pytest.raises(ValueError, match="do not match") as info:
         load_checkpoint(tmp_path / "ck")
+    message = str(info.value)
+    assert "\n" not in message and len(message) < 1200  # a summary, not every state_dict key
+    assert "tensor(s) wrong shape (" in message and " expects (" in message
+    assert ", found (" in message and "width 0.5" in message
+
+
+def test_architecture_mismatch_counts_missing_and_unexpected(tmp_path) -> None:
+    from safetensors.torch import load_file, save_file
+
+    _save(tmp_path / "ck")
+    weights = tmp_path / "ck" / "model.safetensors"
+    tensors = load_file(str(weights))
+    names = sorted(tensors)
+    for name in names[:5]:
+        del tensors[name]
+    tensors["extra.weight"] = torch.zeros(2)
+    save_file(tensors, str(weights))
+    with pytest.raises(ValueError) as info:
+        load_checkpoint(tmp_path / "ck")
+    message = str(info.value)
+    assert "\n" not in message
+    assert f"5 missing ({names[0]}, {names[1]}, {names[2]}, … 2 more)" in message
+    assert "1 unexpected (extra.weight)" in message
+    assert f"of {len(names)} the network has" in message
+
+
+@pytest.mark.parametrize(
+    "drop", [("base_widths",), ("action_dim",), ("image_size",), ("action_dim", "image_size")]
+)
+def test_config_missing_an_architecture_key_is_refused(tmp_path, drop) -> None:
+    _save(tmp_path / "ck")
+    cfg_path = tmp_path / "ck" / "config.json"
+    data = json.loads(cfg_path.read_text())
+    for key in drop:
+        del data["model"][key]
+    cfg_path.write_text(json.dumps(data))
+    with pytest.raises(ValueError, match=f"'model' lacks {', '.join(drop)}; ") as info:
+        load_checkpoint(tmp_path / "ck")
+    assert "\n" not in str(info.value)
+
+
+def test_cli_names_a_bad_checkpoint_in_one_line(tmp_path, capsys) -> None:
+    from vlmpc.cli import main
+
+    _save(tmp_path / "ck")
+    cfg_path = tmp_path / "ck" / "config.json"
+    data = json.loads(cfg_path.read_text())
+    del data["model"]["base_widths"]
+    cfg_path.write_text(json.dumps(data))
+    code = main(["bench", "predictor", "--checkpoint", str(tmp_path / "ck"), "--skip-quality"])
+    err = capsys.readouterr().err.strip()
+    assert code == 2
+    assert len(err.splitlines()) == 1 and "lacks base_widths" in err
+    data["model"]["base_widths"] = [80] * 9
+    cfg_path.write_text(json.dumps(data))
+    code = main(["bench", "predictor", "--checkpoint", str(tmp_path / "ck"), "--skip-quality"])
+    err = capsys.readouterr().err.strip()
+    assert code == 2
+    assert len(err.splitlines()) == 1 and "wrong shape" in err
 
 
 def test_norm_dimension_mismatch(tmp_path) -> None:

@@ -19,6 +19,7 @@ import hashlib
 import json
 import os
 import tempfile
+from collections.abc import Mapping
 from dataclasses import dataclass, field
 from pathlib import Path
 from typing import Any
@@ -32,8 +33,10 @@ __all__ = [
     "CONFIG_FILE",
     "FORMAT_VERSION",
     "NORM_FILE",
+    "REQUIRED_MODEL_KEYS",
     "WEIGHTS_FILE",
     "Checkpoint",
+    "architecture_mismatch",
     "atomic_save_tensors",
     "atomic_write_json",
     "checkpoint_identity",
@@ -48,6 +51,9 @@ KIND = "dmvfn_act"
 CONFIG_FILE = "config.json"
 WEIGHTS_FILE = "model.safetensors"
 NORM_FILE = "action_norm.json"
+# The architecture keys a checkpoint must state: each changes the network (or the frames it
+# takes), and a silent default for them has run checkpoints as something they were not.
+REQUIRED_MODEL_KEYS = ("action_dim", "image_size", "base_widths")
 
 
 @dataclass
@@ -165,13 +171,53 @@ def save_checkpoint(
     return out
 
 
+def _names(names: list[str], shown: int) -> str:
+    more = f", … {len(names) - shown} more" if len(names) > shown else ""
+    return ", ".join(names[:shown]) + more
+
+
+def architecture_mismatch(
+    expected: Mapping[str, torch.Tensor], found: Mapping[str, torch.Tensor], shown: int = 3
+) -> str | None:
+    """A one-line summary of how a set of weights differs from a network's, or None.
+
+    Args:
+        expected: the network's tensors by name (``model.state_dict()``).
+        found: the checkpoint's tensors by name.
+        shown: how many names to list per kind of difference.
+
+    Returns:
+        E.g. ``"12 tensor(s) wrong shape (blocks.0.conv0.0.weight expects (40, 6, 3, 3), found
+        (80, 6, 3, 3), …); 2 missing (film.0.weight, film.0.bias)"``, or None when names and
+        shapes all agree.
+    """
+    missing = sorted(set(expected) - set(found))
+    unexpected = sorted(set(found) - set(expected))
+    wrong = [
+        f"{k} expects {tuple(expected[k].shape)}, found {tuple(found[k].shape)}"
+        for k in sorted(set(expected) & set(found))
+        if tuple(expected[k].shape) != tuple(found[k].shape)
+    ]
+    parts = []
+    if wrong:
+        parts.append(f"{len(wrong)} tensor(s) wrong shape ({_names(wrong, shown)})")
+    if missing:
+        parts.append(f"{len(missing)} missing ({_names(missing, shown)})")
+    if unexpected:
+        parts.append(f"{len(unexpected)} unexpected ({_names(unexpected, shown)})")
+    if not parts:
+        return None
+    return "; ".join(parts) + f" of {len(expected)} the network has"
+
+
 def load_checkpoint(directory: str | Path, device: str | torch.device = "cpu") -> Checkpoint:
     """Loads a checkpoint directory strictly.
 
     Raises:
         FileNotFoundError: the directory or one of its files is missing.
-        ValueError: wrong format version or kind, corrupt files, or weights that do not match
-            the stored architecture.
+        ValueError: wrong format version or kind, corrupt files, a config.json that does not
+            state the architecture (``REQUIRED_MODEL_KEYS``), or weights that do not match it;
+            always a one-line message.
     """
     root = Path(directory)
     if not root.is_dir():
@@ -185,9 +231,20 @@ def load_checkpoint(directory: str | Path, device: str | torch.device = "cpu") -
         )
     if cfg.get("kind") != KIND:
         raise ValueError(f"checkpoint {root} holds kind {cfg.get('kind')!r}, expected {KIND!r}")
+    model_cfg = cfg.get("model")
+    if not isinstance(model_cfg, dict):
+        raise ValueError(f"checkpoint {root}: config.json has no 'model' object")
+    # Without these the network would be built from DMVFNActConfig's defaults, which may or may
+    # not be what the weights were trained as; refuse rather than guess.
+    missing = [k for k in REQUIRED_MODEL_KEYS if k not in model_cfg]
+    if missing:
+        raise ValueError(
+            f"checkpoint {root}: config.json's 'model' lacks {', '.join(missing)}; "
+            "add the value(s) the checkpoint was trained with (no default is assumed)"
+        )
     try:
-        config = DMVFNActConfig.from_dict(dict(cfg["model"]))
-    except (KeyError, TypeError) as err:
+        config = DMVFNActConfig.from_dict(dict(model_cfg))
+    except (TypeError, ValueError) as err:
         raise ValueError(f"checkpoint {root}: config.json has no valid 'model': {err}") from None
     norm = ActionNorm.from_dict(read_json(root / NORM_FILE))
     if norm.dim != config.action_dim:
@@ -197,11 +254,19 @@ def load_checkpoint(directory: str | Path, device: str | torch.device = "cpu") -
         )
     model = DMVFNAct(config)
     tensors = load_tensors(root / WEIGHTS_FILE)
+    summary = architecture_mismatch(model.state_dict(), tensors)
+    if summary is not None:
+        raise ValueError(
+            f"checkpoint {root}: weights do not match the architecture in config.json "
+            f"(width {config.width}, base_widths {list(config.base_widths)}, action_dim "
+            f"{config.action_dim}): {summary}"
+        )
     try:
         model.load_state_dict(tensors, strict=True)
-    except RuntimeError as err:
+    except RuntimeError as err:  # names and shapes agree, so this is rare: keep it one line
+        first = str(err).strip().splitlines()[0] if str(err).strip() else type(err).__name__
         raise ValueError(
-            f"checkpoint {root}: weights do not match the stored architecture: {err}"
+            f"checkpoint {root}: weights do not match the stored architecture: {first}"
         ) from None
     model.to(device).eval()
     return Checkpoint(
