@@ -41,11 +41,8 @@ def test_ur_needs_host_and_camera() -> None:
         make_robot("ur", host="10.0.0.2")
 
 
-def test_ur_dry_run_is_safe_and_sends_nothing(
-    video_file: Path, monkeypatch: pytest.MonkeyPatch
-) -> None:
-    fake = FakeRTDE()
-    monkeypatch.setattr(ur, "default_backend", lambda: fake)
+def test_ur_dry_run_is_safe_and_sends_nothing(video_file: Path, fake_rtde: FakeRTDE) -> None:
+    fake = fake_rtde
     lines: list[str] = []
     robot = make_robot(
         "ur", "10.0.0.2", f"opencv:{video_file}", None, True, image_size=(32, 32), echo=lines.append
@@ -59,8 +56,7 @@ def test_ur_dry_run_is_safe_and_sends_nothing(
     assert len(lines) == 1 and "not sent" in lines[0]
 
 
-def test_explicit_safety_replaces_the_default(monkeypatch: pytest.MonkeyPatch) -> None:
-    monkeypatch.setattr(ur, "default_backend", lambda: FakeRTDE())
+def test_explicit_safety_replaces_the_default(fake_rtde: FakeRTDE) -> None:
     limits = SafetyConfig(max_step_m=0.01)
     robot = make_robot("ur", "10.0.0.2", "opencv:0", limits)
     assert isinstance(robot, SafeRobot) and robot.config is limits
