@@ -25,6 +25,8 @@ File layout (format version 1), one file per task::
 from __future__ import annotations
 
 import os
+import zipfile
+import zlib
 from dataclasses import dataclass
 from pathlib import Path
 
@@ -144,18 +146,56 @@ def save_goals(directory: Path | str, goals: GoalSet) -> Path:
     return path
 
 
+_GOAL_KEYS = (
+    "format_version",
+    "task",
+    "seeds",
+    "start_states",
+    "goal_states",
+    "goal_images",
+    "solve_steps",
+    "demo_steps",
+)
+
+
 def load_goals(directory: Path | str, task: str) -> GoalSet:
-    """Loads and checks the goal file of ``task``; errors name what is wrong."""
+    """Loads and checks the goal file of ``task``.
+
+    Raises:
+        FileNotFoundError: there is no goal file for the task.
+        ValueError: the file is truncated or corrupt (not a readable .npz archive, or a member
+            that does not decompress), lacks keys, has another format version, holds another
+            task, or its arrays disagree; always one line naming the file and what is wrong.
+    """
     path = Path(directory) / f"{task}.npz"
     if not path.exists():
         raise FileNotFoundError(f"no goal file for task {task!r} at {path} (run `vlmpc goals`)")
+    redo = f"regenerate it with `vlmpc goals --task {task}`"
+
+    def damaged(err: BaseException) -> ValueError:
+        # np.load and zipfile raise many types for a damaged archive (BadZipFile, EOFError,
+        # zlib.error, OSError, ValueError from the pickle guard); the user needs only one line.
+        detail = str(err).strip().splitlines()[0] if str(err).strip() else type(err).__name__
+        return ValueError(f"corrupt goal file {path} (truncated or damaged: {detail}); {redo}")
+
     try:
-        with np.load(path, allow_pickle=False) as z:
+        archive = np.load(path, allow_pickle=False)
+    except (zipfile.BadZipFile, zlib.error, OSError, EOFError, ValueError) as err:
+        raise damaged(err) from None
+    if not isinstance(archive, np.lib.npyio.NpzFile):
+        raise ValueError(
+            f"goal file {path} is a single .npy array, not a goal archive (.npz); {redo}"
+        )
+    with archive as z:
+        missing = [k for k in _GOAL_KEYS if k not in z.files]
+        if missing:
+            raise ValueError(f"goal file {path} lacks key(s) {', '.join(missing)}; {redo}")
+        try:
             version = int(z["format_version"])
             if version != GOALS_FORMAT_VERSION:
                 raise ValueError(
                     f"goal file {path} has format_version {version}; this vlmpc reads "
-                    f"version {GOALS_FORMAT_VERSION}"
+                    f"version {GOALS_FORMAT_VERSION}; {redo}"
                 )
             goals = GoalSet(
                 str(z["task"]),
@@ -166,12 +206,12 @@ def load_goals(directory: Path | str, task: str) -> GoalSet:
                 z["solve_steps"],
                 int(z["demo_steps"]),
             )
-    except (OSError, KeyError, EOFError) as err:
-        raise ValueError(f"corrupt goal file {path}: {err}") from err
-    except ValueError as err:
-        if "format_version" in str(err):
-            raise
-        raise ValueError(f"corrupt goal file {path}: {err}") from err
+        except ValueError as err:
+            if "format_version" in str(err):
+                raise
+            raise damaged(err) from None
+        except (zipfile.BadZipFile, zlib.error, OSError, EOFError, KeyError, TypeError) as err:
+            raise damaged(err) from None
     if goals.task != task:
         raise ValueError(f"goal file {path} holds task {goals.task!r}, expected {task!r}")
     n = len(goals)
