@@ -100,6 +100,15 @@ def test_action_leaving_the_box_is_clipped_and_recorded() -> None:
     json.dumps([i.to_dict() for i in robot.interventions])  # fit for the episode record
 
 
+def test_axes_the_robot_cannot_move_are_not_clipped() -> None:
+    limits = config(workspace_min=(0.1, 0.1, 0.5), workspace_max=(0.9, 0.9, 0.9))  # z = 0 outside
+    with SafeRobot(toy_robot(), limits) as robot:
+        place_agent(robot, 0.5, 0.5)
+        robot.observe()
+        np.testing.assert_allclose(robot.act(np.array([0.5, 0.5])), [0.5, 0.5])
+    assert robot.interventions == []
+
+
 def test_step_and_bounds_limits_are_clipped_and_recorded() -> None:
     with SafeRobot(toy_robot(), config(max_step_m=0.03)) as robot:
         place_agent(robot, 0.5, 0.5)
@@ -159,6 +168,14 @@ def test_speed_limit_from_positions_and_timestamps() -> None:
         safe.act(np.array([1.0, 0.0]))  # 0.06 in about a millisecond
         with pytest.raises(SafetyStop, match=r"speed.*m/s, limit 0.25 m/s"):
             safe.observe()
+        with pytest.raises(SafetyStop, match="latched"):
+            safe.act(np.array([1.0, 0.0]))
+        safe.observe()  # a fresh frame does not unlatch it
+        with pytest.raises(SafetyStop, match="latched"):
+            safe.act(np.array([1.0, 0.0]))
+        safe.clear_stop()
+        safe.observe()
+        safe.act(np.array([0.0, 0.0]))
 
 
 def test_slow_motion_passes_the_speed_limit() -> None:

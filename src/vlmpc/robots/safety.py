@@ -8,7 +8,7 @@
 - ``observe``: refuses stale frames (capture older than ``stale_frame_s``), frozen frames
   (``frozen_frames`` identical images in a row) and tool speeds above ``max_speed_m_s``
   (measured from successive tool positions and frame timestamps): each stops the robot and
-  raises `SafetyStop`.
+  raises `SafetyStop`, and ``act`` refuses to move until ``clear_stop()``.
 - a watchdog thread stops the robot when no action arrives within ``watchdog_s`` of the last.
 - used as a context manager, SIGINT / SIGTERM call ``stop()`` then ``disconnect()`` and re-raise
   as KeyboardInterrupt / SystemExit; the previous handlers are restored on exit.
@@ -80,6 +80,7 @@ class SafeRobot:
         self._last_seen: tuple[np.ndarray, float] | None = None  # (position, timestamp)
         self._last_image: np.ndarray | None = None
         self._same_frames = 1
+        self.tripped: SafetyStop | None = None  # latched until clear_stop()
 
     # -- Robot contract ----------------------------------------------------------------------
     @property
@@ -113,22 +114,23 @@ class SafeRobot:
                 f"{self._same_frames} identical frames in a row, limit {cfg.frozen_frames}",
             )
         position = obs.tool_position
-        if self._last_seen is not None and cfg.max_speed_m_s is not None:
-            last_pos, last_t = self._last_seen
-            dt = obs.timestamp - last_t
-            dist = float(np.linalg.norm(position - last_pos))
+        last, self._last_seen = self._last_seen, (position, obs.timestamp)
+        self._position = position.copy()  # even when halting: the next check starts from here
+        if last is not None and cfg.max_speed_m_s is not None:
+            dt = obs.timestamp - last[1]
+            dist = float(np.linalg.norm(position - last[0]))
             if dt > 0 and dist / dt > cfg.max_speed_m_s:
                 self._halt(
                     "speed",
                     f"tool moved {dist:.4f} m in {dt:.3f} s = {dist / dt:.3f} m/s, "
                     f"limit {cfg.max_speed_m_s} m/s",
                 )
-        self._last_seen = (position, obs.timestamp)
-        self._position = position.copy()
         return obs
 
     def act(self, action: np.ndarray) -> np.ndarray:
         requested = self.action_space.validate(action)
+        if self.tripped is not None:
+            raise SafetyStop("latched", f"no action after '{self.tripped}'; call clear_stop()")
         if self._position is None:
             raise RobotError("SafeRobot.act: call observe() first (the tool position is unknown)")
         applied = self._clip(requested)
@@ -193,6 +195,8 @@ class SafeRobot:
         lo, hi = self.config.box
         target = self._position + delta
         inside = np.clip(target, lo, hi)
+        moved = np.arange(3) < len(self.action_space.translation)
+        inside[~moved] = target[~moved]  # an axis the robot cannot move is not its to correct
         if np.any(inside != target):
             delta = inside - self._position
             self._record(
@@ -220,10 +224,17 @@ class SafeRobot:
             out[index] = delta[axis] / self.metres_per_unit
         return out
 
+    def clear_stop(self) -> None:
+        """Allows actions again after a `SafetyStop` (once the cause has been looked at)."""
+        self.tripped = None
+        self._last_seen = None  # the pause must not count as slow motion, nor a frozen frame
+        self._last_image = None
+
     def _halt(self, kind: InterventionKind, detail: str) -> None:
         self._record(kind, detail)
         self.stop()
-        raise SafetyStop(kind, detail)
+        self.tripped = SafetyStop(kind, detail)
+        raise self.tripped
 
     def _record(
         self,
