@@ -62,3 +62,13 @@ def test_default_tool_position_reads_privileged_positions() -> None:
     robot.connect()
     with pytest.raises(RobotError, match="tool_position="):
         robot.observe()
+
+
+def test_simulator_part_is_forwarded_to_the_world() -> None:
+    robot = toy_robot()
+    robot.connect()
+    state = robot.get_state()
+    robot.act(np.array([1.0, 0.0]))
+    robot.set_state(state)
+    np.testing.assert_allclose(robot.get_state(), state)
+    assert robot.is_success() is False

@@ -129,6 +129,23 @@ class SimulatedRobot:
             self._connected = False
             self.env.close()
 
+    # -- what a simulator adds (forwarded to the world): state save/restore, the success test --
+    def get_state(self) -> np.ndarray:
+        """The world's full state, flat float64 (see `vlmpc.envs.base.Env.get_state`)."""
+        return np.asarray(self._world_method("get_state")(), dtype=np.float64)
+
+    def set_state(self, state: np.ndarray) -> None:
+        self._world_method("set_state")(state)
+
+    def is_success(self) -> bool:
+        return bool(self._world_method("is_success")())
+
+    def _world_method(self, name: str) -> Callable[..., object]:
+        method = getattr(self.env, name, None)
+        if method is None:
+            raise RobotError(f"{self.name}: the world {type(self.env).__name__} has no {name}()")
+        return method
+
     def _require(self) -> None:
         if not self._connected:
             raise RobotError(f"{self.name}: not connected; call connect() first")
