@@ -26,7 +26,7 @@ def toy_robot(step_seconds: float = 0.0) -> SimulatedRobot:
     return SimulatedRobot(
         env,
         name="sim:toy",
-        tool_position=lambda obs: obs.privileged["agent"],
+        tool_position=lambda obs: obs.state[:2],  # state = [agent x, agent y, goal, obstacle]
         metres_per_unit=env.world.step_size,
         seed=0,
         step_seconds=step_seconds,

@@ -26,7 +26,7 @@ def test_steps_carry_the_applied_action_and_interventions() -> None:
     env = RobotEnv(safe, task="reach", success=lambda obs: bool(obs.tool_position[0] > 2))
     obs = env.reset()
     assert obs.image.shape == (32, 32, 3) and obs.state.shape == (3,) and env.image_size == 32
-    assert "agent" in obs.privileged  # a simulated world's privileged data travels along
+    assert obs.privileged  # a simulated world's privileged data travels along
     outcome = env.step(np.array([1.0, 0.0]))
     assert outcome.info["clipped"] and not outcome.success
     assert outcome.info["applied"][0] == pytest.approx(0.5)

@@ -8,9 +8,8 @@ import numpy as np
 import pytest
 from robot_helpers import toy_robot
 
-from vlmpc.envs.toy import ToyPointEnv
 from vlmpc.robots.base import Robot, RobotError
-from vlmpc.robots.sim import SimulatedRobot, end_effector_position
+from vlmpc.robots.sim import end_effector_position
 from vlmpc.types import Observation
 
 
@@ -58,10 +57,8 @@ def test_default_tool_position_reads_privileged_positions() -> None:
     image = np.zeros((4, 4, 3), np.uint8)
     obs = Observation(image, privileged={"positions": {"end_effector": np.array([0.1, 0.2])}})
     np.testing.assert_allclose(end_effector_position(obs), [0.1, 0.2, 0.0])
-    robot = SimulatedRobot(ToyPointEnv())  # the toy world has no "positions"
-    robot.connect()
     with pytest.raises(RobotError, match="tool_position="):
-        robot.observe()
+        end_effector_position(Observation(image))
 
 
 def test_simulator_part_is_forwarded_to_the_world() -> None:
