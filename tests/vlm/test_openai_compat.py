@@ -233,3 +233,128 @@ def test_every_scripted_case_ends_typed_in_the_loop(
         assert isinstance(w, CostWeight)
     assert vlm.stats.fallbacks > 0
     assert vlm.stats.calls == 21
+
+
+# ---- HTTP 200 with a body that is no chat completion ----------------------------------------
+
+
+class RawServer:
+    """Answers every POST with HTTP 200 and the next scripted (content type, body), then with a
+    valid completion of ``DIRECTION``: a proxy or a loaded server in front of the model."""
+
+    def __init__(self, bodies: list[tuple[str, bytes]]) -> None:
+        import threading
+        from http.server import BaseHTTPRequestHandler, ThreadingHTTPServer
+
+        self.bodies = list(bodies)
+        self.count = 0
+        server = self
+
+        class Handler(BaseHTTPRequestHandler):
+            def log_message(self, *args: Any) -> None:
+                pass
+
+            def do_POST(self) -> None:
+                self.rfile.read(int(self.headers["Content-Length"]))
+                server.count += 1
+                if server.bodies:
+                    ctype, body = server.bodies.pop(0)
+                else:
+                    ctype, body = "application/json", json.dumps(_completion(DIRECTION)).encode()
+                self.send_response(200)
+                self.send_header("Content-Type", ctype)
+                self.send_header("Content-Length", str(len(body)))
+                self.end_headers()
+                self.wfile.write(body)
+
+        self.httpd = ThreadingHTTPServer(("127.0.0.1", 0), Handler)
+        self.httpd.daemon_threads = True
+        self.url = f"http://127.0.0.1:{self.httpd.server_address[1]}/v1"
+        threading.Thread(target=self.httpd.serve_forever, kwargs={"poll_interval": 0.02}).start()
+
+    def close(self) -> None:
+        self.httpd.shutdown()
+        self.httpd.server_close()
+
+
+def _completion(answer: dict[str, Any]) -> dict[str, Any]:
+    return {
+        "id": "chatcmpl-raw",
+        "object": "chat.completion",
+        "created": 0,
+        "model": "test-vl",
+        "choices": [
+            {
+                "index": 0,
+                "message": {"role": "assistant", "content": json.dumps(answer)},
+                "finish_reason": "stop",
+            }
+        ],
+    }
+
+
+BAD_BODIES = {
+    "html page": ("text/html", b"<html><body><h1>502 Bad Gateway</h1>\n</body></html>"),
+    "not json": ("application/json", b"upstream connect error or disconnect/reset"),
+    "cut short": ("application/json", json.dumps(_completion(DIRECTION)).encode()[:90]),
+    "empty": ("application/json", b""),
+    "a list": ("application/json", b"[1, 2, 3]"),
+    "a string": ("application/json", b'"overloaded"'),
+    "other object": ("application/json", b'{"status": "queued"}'),
+    "no choices": ("application/json", b'{"id": "x", "choices": []}'),
+    "choices not a list": ("application/json", b'{"choices": "abc"}'),
+    "null message": ("application/json", b'{"choices": [{"index": 0, "message": null}]}'),
+}
+
+
+@pytest.fixture
+def raw_server() -> Any:
+    servers: list[RawServer] = []
+
+    def make(bodies: list[tuple[str, bytes]]) -> RawServer:
+        servers.append(RawServer(bodies))
+        return servers[-1]
+
+    yield make
+    for s in servers:
+        s.close()
+
+
+@pytest.mark.parametrize("case", sorted(BAD_BODIES))
+def test_transport_types_a_body_that_is_no_completion(raw_server: Any, case: str) -> None:
+    from vlmpc.vlm.openai_compat import OpenAITransport, TransportError
+
+    server = raw_server([BAD_BODIES[case]])
+    transport = OpenAITransport(server.url, "EMPTY")
+    request = {"model": "test-vl", "messages": [{"role": "user", "content": "hi"}]}
+    with pytest.raises(TransportError) as err:
+        transport(request, 2.0)
+    assert err.value.kind == "malformed"
+    assert str(err.value).startswith("HTTP 200") and "\n" not in str(err.value)
+    assert transport(request, 2.0).text == json.dumps(DIRECTION)  # the next answer is fine
+
+
+@pytest.mark.parametrize("case", ["html page", "not json", "null message"])
+def test_a_bad_body_is_retried_within_the_budget(
+    raw_server: Any, secret_env: str, case: str
+) -> None:
+    server = raw_server([BAD_BODIES[case]])
+    vlm = backend(server, secret_env, max_retries=2)
+    reply = vlm.propose_direction(make_obs(), lang_task(), ROBODESK_SPACE)
+    assert reply.signs["dx"] == -1 and server.count == 2
+
+
+def test_bad_bodies_persisting_end_typed_and_in_the_fallback(
+    raw_server: Any, secret_env: str
+) -> None:
+    from vlmpc.vlm.errors import VLMMalformedReply
+
+    server = raw_server([BAD_BODIES["html page"]] * 3)
+    vlm = backend(server, secret_env, max_retries=2)
+    with pytest.raises(VLMMalformedReply, match=r"^direction: HTTP 200 whose body is not a chat"):
+        vlm.propose_direction(make_obs(), lang_task(), ROBODESK_SPACE)
+    assert server.count == 3  # 1 + max_retries
+    assert issubclass(VLMMalformedReply, VLMUnavailable)
+    server.bodies = [BAD_BODIES["not json"]] * 3
+    loc = FallbackVLM(vlm).localize(make_obs(), lang_task())
+    assert loc == Localization(None, None, fallback="no boxes (malformed)")

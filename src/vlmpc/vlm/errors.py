@@ -12,6 +12,7 @@ __all__ = [
     "ReplayMiss",
     "VLMError",
     "VLMInvalidReply",
+    "VLMMalformedReply",
     "VLMTimeout",
     "VLMUnavailable",
 ]
@@ -33,6 +34,17 @@ class VLMUnavailable(VLMError):
     """The server refused or failed (HTTP 429/5xx after the retry budget, auth, connection)."""
 
     reason = "unavailable"
+
+
+class VLMMalformedReply(VLMUnavailable):
+    """The server answered HTTP 200 with a body that is not a chat completion (not JSON, an HTML
+    page from a proxy, JSON of another shape), after the retry budget.
+
+    A kind of `VLMUnavailable`: the server failed, not the model's answer (that is
+    `VLMInvalidReply`); its own ``reason`` keeps the two apart in logs and counters.
+    """
+
+    reason = "malformed"
 
 
 class VLMInvalidReply(VLMError):

@@ -5,8 +5,9 @@ One question = one chat request with the filled prompt and the image(s) as base6
 
 - a per-question deadline ``timeout_s`` covers every attempt, back-off and the re-ask (the SDK's own
   10-minute timeout and retries are switched off);
-- HTTP 429/5xx, connection errors and per-attempt timeouts are retried while ``max_retries`` and
-  the deadline allow, with a short exponential back-off;
+- HTTP 429/5xx, connection errors, per-attempt timeouts and HTTP 200 bodies that are no chat
+  completion (`vlmpc.vlm.openai_transport`) are retried while ``max_retries`` and the deadline
+  allow, with a short exponential back-off;
 - structured output is asked as ``json_schema`` (strict), and downgraded once per step to
   ``json_object`` and then plain text if the server answers 400 to it; the mode reached is kept;
 - an unparsable reply gets one bounded re-ask (``reask``) that quotes the parse error;
@@ -15,20 +16,16 @@ One question = one chat request with the filled prompt and the image(s) as base6
 
 The API key is read from the environment variable ``api_key_env`` at construction, handed to the
 SDK client and nowhere else: it is not in the config, the cache key, the cache, the manifest or
-the log.
-
-``import openai`` happens inside `OpenAITransport`; without it the backend raises an ImportError
-naming ``pip install vlmpc[openai]``.
+the log. The settings are `vlmpc.vlm.openai_config`, the sending `vlmpc.vlm.openai_transport`.
 """
 
 from __future__ import annotations
 
 import functools
-import os
 import time
 from collections.abc import Callable
-from dataclasses import asdict, dataclass, field
-from typing import Any, Literal, Protocol, TypeVar
+from dataclasses import dataclass, field
+from typing import Any, TypeVar
 
 import numpy as np
 
@@ -36,8 +33,12 @@ from vlmpc.types import ActionSpace, Observation, Task
 from vlmpc.vlm import parsing, prompts
 from vlmpc.vlm.base import CostWeight, DirectionProposal, Localization, VLMStats
 from vlmpc.vlm.cache import CacheEntry, CallLog, VLMCache, image_digest, request_key
-from vlmpc.vlm.errors import VLMError, VLMInvalidReply, VLMTimeout, VLMUnavailable
+from vlmpc.vlm.errors import VLMInvalidReply, VLMMalformedReply, VLMTimeout, VLMUnavailable
 from vlmpc.vlm.images import data_url, prepare_image
+
+# The settings and the transport live in their own modules; their names stay importable here.
+from vlmpc.vlm.openai_config import OpenAICompatConfig, Structured
+from vlmpc.vlm.openai_transport import ChatReply, ChatTransport, OpenAITransport, TransportError
 
 __all__ = [
     "ChatReply",
@@ -49,165 +50,14 @@ __all__ = [
     "TransportError",
 ]
 
-Structured = Literal["json_schema", "json_object", "text"]
 _DOWNGRADE: dict[str, Structured] = {"json_schema": "json_object", "json_object": "text"}
+# The error a failure reason (as recorded in the cache) raises.
+_ERRORS: dict[str, type[VLMUnavailable | VLMTimeout]] = {
+    "timeout": VLMTimeout,
+    "malformed": VLMMalformedReply,
+    "unavailable": VLMUnavailable,
+}
 T = TypeVar("T")
-
-
-@dataclass
-class OpenAICompatConfig:
-    """Settings of one OpenAI-compatible backend (see `vlmpc.vlm.factory.PRESETS`).
-
-    Attributes:
-        model: model name as the server knows it, e.g. "gpt-4o", "qwen2.5-vl-72b-instruct".
-        provider: label for logs and manifests ("openai", "vllm", "ollama", "dashscope").
-        base_url: server URL ending in /v1; None uses the SDK default (api.openai.com).
-        api_key_env: environment variable holding the key; None when the server needs none.
-        api_key_default: key used when ``api_key_env`` is unset (local servers accept "EMPTY");
-            None makes a missing variable an error at construction.
-        timeout_s: deadline per question in seconds, all attempts and the re-ask included (> 0).
-        max_retries: extra attempts after a retryable failure (429, 5xx, connection, timeout), >= 0.
-        retry_backoff_s: first back-off; doubles per retry, always cut to the deadline (>= 0).
-        reask: re-asks after an unparsable reply (0 or 1 are sensible), >= 0.
-        temperature: sampling temperature in [0, 2].
-        max_tokens: reply token limit, >= 16.
-        seed: sampling seed sent to servers that honour it, or None.
-        structured: first structured-output mode to try: "json_schema", "json_object" or "text".
-        box_format: how the model writes boxes: "pixel" (pixels of the sent image: GPT-4o,
-            Qwen2.5-VL) or "norm1000" (Qwen-VL, Qwen2-VL, Qwen3-VL).
-        send_size: longer side of the image sent, in pixels (upscales 64×64 frames); None = as is.
-        size_multiple: sent sides are rounded to a multiple of this (28 for Qwen2.5-VL), >= 1.
-        axis_hints: {axis name: image-terms description} for the φ_s prompt.
-        extra_body: extra JSON fields for the server (e.g. vLLM sampling options), or None.
-    """
-
-    model: str
-    provider: str = "openai"
-    base_url: str | None = None
-    api_key_env: str | None = "OPENAI_API_KEY"
-    api_key_default: str | None = None
-    timeout_s: float = 10.0
-    max_retries: int = 2
-    retry_backoff_s: float = 0.25
-    reask: int = 1
-    temperature: float = 0.0
-    max_tokens: int = 400
-    seed: int | None = None
-    structured: Structured = "json_schema"
-    box_format: parsing.BoxKind = "pixel"
-    send_size: int | None = 448
-    size_multiple: int = 1
-    axis_hints: dict[str, str] | None = None
-    extra_body: dict[str, Any] | None = None
-
-    def __post_init__(self) -> None:
-        if not self.model:
-            raise ValueError("OpenAICompatConfig.model must name a model, got ''")
-        if not self.timeout_s > 0:
-            raise ValueError(
-                f"OpenAICompatConfig.timeout_s must be > 0 seconds, got {self.timeout_s}"
-            )
-        if self.max_retries < 0 or self.reask < 0 or self.retry_backoff_s < 0:
-            raise ValueError(
-                "OpenAICompatConfig.max_retries, reask and retry_backoff_s must be >= 0, got "
-                f"{self.max_retries}, {self.reask}, {self.retry_backoff_s}"
-            )
-        if not 0.0 <= self.temperature <= 2.0:
-            raise ValueError(
-                f"OpenAICompatConfig.temperature must be in [0, 2], got {self.temperature}"
-            )
-        if self.max_tokens < 16:
-            raise ValueError(f"OpenAICompatConfig.max_tokens must be >= 16, got {self.max_tokens}")
-        if self.structured not in ("json_schema", "json_object", "text"):
-            raise ValueError(
-                "OpenAICompatConfig.structured must be 'json_schema', 'json_object' or 'text', "
-                f"got {self.structured!r}"
-            )
-        if self.box_format not in ("pixel", "norm1000"):
-            raise ValueError(
-                "OpenAICompatConfig.box_format must be 'pixel' or 'norm1000', "
-                f"got {self.box_format!r}"
-            )
-        if self.send_size is not None and self.send_size < 16:
-            raise ValueError(
-                f"OpenAICompatConfig.send_size must be >= 16 or None, got {self.send_size}"
-            )
-        if self.size_multiple < 1:
-            raise ValueError(
-                f"OpenAICompatConfig.size_multiple must be >= 1, got {self.size_multiple}"
-            )
-
-    def manifest(self) -> dict[str, Any]:
-        """JSON-able description for recordings (holds the variable's name, never its value)."""
-        return asdict(self)
-
-
-@dataclass(frozen=True)
-class ChatReply:
-    """What a transport returns for one request."""
-
-    text: str
-    request_id: str | None = None
-    prompt_tokens: int | None = None
-    completion_tokens: int | None = None
-
-
-class TransportError(VLMError):
-    """A failed request. ``kind``: "timeout", "retryable", "structured" (400 with response_format)
-    or "fatal"."""
-
-    def __init__(self, kind: str, message: str):
-        super().__init__(message)
-        self.kind = kind
-
-
-class ChatTransport(Protocol):
-    """Sends one chat-completions request (``kwargs`` of ``chat.completions.create``)."""
-
-    def __call__(self, request: dict[str, Any], timeout_s: float) -> ChatReply: ...
-
-
-class OpenAITransport:
-    """`ChatTransport` on the official ``openai`` client, with the SDK's retries switched off."""
-
-    def __init__(self, base_url: str | None, api_key: str):
-        try:
-            import openai
-        except ImportError as err:  # pragma: no cover - depends on the environment
-            raise ImportError(
-                "the openai backend needs the openai package: pip install vlmpc[openai]"
-            ) from err
-        self._openai = openai
-        self._client = openai.OpenAI(
-            api_key=api_key, base_url=base_url, max_retries=0, timeout=60.0
-        )
-
-    def __call__(self, request: dict[str, Any], timeout_s: float) -> ChatReply:
-        oa = self._openai
-        try:
-            completion = self._client.chat.completions.create(**request, timeout=timeout_s)
-        except oa.APITimeoutError as err:
-            raise TransportError("timeout", f"no reply within {timeout_s:.2f} s") from err
-        except oa.BadRequestError as err:
-            kind = "structured" if "response_format" in request else "fatal"
-            raise TransportError(kind, f"HTTP 400: {err.message}") from err
-        except (oa.RateLimitError, oa.InternalServerError, oa.APIConnectionError) as err:
-            raise TransportError("retryable", f"{type(err).__name__}: {err}") from err
-        except oa.APIStatusError as err:
-            retry = err.status_code in (408, 409) or err.status_code >= 500
-            raise TransportError(
-                "retryable" if retry else "fatal", f"HTTP {err.status_code}"
-            ) from err
-        if not completion.choices:
-            raise TransportError("retryable", "reply has no choices")
-        text = completion.choices[0].message.content or ""
-        usage = completion.usage
-        return ChatReply(
-            text=text,
-            request_id=getattr(completion, "_request_id", None) or completion.id,
-            prompt_tokens=usage.prompt_tokens if usage else None,
-            completion_tokens=usage.completion_tokens if usage else None,
-        )
 
 
 @dataclass(frozen=True)
@@ -275,7 +125,7 @@ class OpenAICompatVLM:
         self._sleep = sleep
         self._structured: Structured = config.structured
         if transport is None:
-            key = self._api_key()
+            key = config.api_key()
             for writer in (log, cache):
                 if writer is not None:
                     writer.add_secret(key)
@@ -283,18 +133,6 @@ class OpenAICompatVLM:
         self._transport = transport
         if cache is not None:
             cache.write_manifest({"backend": "openai_compat", "config": config.manifest()})
-
-    def _api_key(self) -> str:
-        cfg = self.config
-        if cfg.api_key_env is None:
-            return cfg.api_key_default or "EMPTY"
-        key = os.environ.get(cfg.api_key_env) or cfg.api_key_default
-        if not key:
-            raise ValueError(
-                f"the {cfg.provider} backend needs an API key in the environment variable "
-                f"{cfg.api_key_env} (or use --vlm oracle / replay:PATH to run without one)"
-            )
-        return key
 
     # ---- the paper's three questions ---------------------------------------------------------
 
@@ -460,7 +298,7 @@ class OpenAICompatVLM:
             entry = self.cache.get(key)
             if entry is not None and entry.status == "error":
                 self.stats.cache_hits += 1
-                err_cls = VLMTimeout if entry.error == "timeout" else VLMUnavailable
+                err_cls = _ERRORS.get(entry.error or "", VLMUnavailable)
                 raise err_cls(f"{question}: recorded failure ({entry.error})")
             if entry is not None:
                 self.stats.cache_hits += 1
@@ -487,15 +325,15 @@ class OpenAICompatVLM:
                     self._structured = _DOWNGRADE[self._structured]
                     request, key = build()
                     continue
-                if err.kind in ("timeout", "retryable") and attempt < self.config.max_retries:
+                retryable = err.kind in ("timeout", "retryable", "malformed")
+                if retryable and attempt < self.config.max_retries:
                     attempt += 1
                     pause = self.config.retry_backoff_s * 2 ** (attempt - 1)
                     self._sleep(max(0.0, min(pause, deadline - time.monotonic())))
                     continue
-                reason = "timeout" if err.kind == "timeout" else "unavailable"
+                reason = err.kind if err.kind in ("timeout", "malformed") else "unavailable"
                 self._fail(question, key, reason)
-                error_cls = VLMTimeout if reason == "timeout" else VLMUnavailable
-                raise error_cls(f"{question}: {err}") from err
+                raise _ERRORS[reason](f"{question}: {err}") from err
             latency = time.monotonic() - start
             self.stats.latency_s.append(latency)
             if self.cache is not None:
@@ -517,47 +355,39 @@ class OpenAICompatVLM:
         if self.cache is not None:
             self.cache.put(key, CacheEntry("error", question, self.config.model, "", reason))
 
+    def _record(self, question: str, key: str, **fields: Any) -> None:
+        """One call-log line: the fields every line has around the outcome's own."""
+        if self.log is not None:
+            cfg = self.config
+            head = {"question": question, "model": cfg.model, "provider": cfg.provider, "key": key}
+            self.log.write({**head, **fields, "structured": self._structured, "fallback": None})
+
     def _log_failure(
         self, question: str, key: str, err: TransportError, latency: float, attempt: int
     ) -> None:
-        if self.log is not None:
-            self.log.write(
-                {
-                    "question": question,
-                    "model": self.config.model,
-                    "provider": self.config.provider,
-                    "key": key,
-                    "latency_s": round(latency, 4),
-                    "cache_hit": False,
-                    "parse_status": "error",
-                    "error": err.kind,
-                    "message": str(err),
-                    "attempt": attempt,
-                    "structured": self._structured,
-                    "fallback": None,
-                }
-            )
+        self._record(
+            question,
+            key,
+            latency_s=round(latency, 4),
+            cache_hit=False,
+            parse_status="error",
+            error=err.kind,
+            message=str(err),
+            attempt=attempt,
+        )
 
     def _log(
         self, question: str, got: _Fetched, status: str, error: str | None = None, reask: int = 0
     ) -> None:
-        if self.log is None:
-            return
-        self.log.write(
-            {
-                "question": question,
-                "model": self.config.model,
-                "provider": self.config.provider,
-                "key": got.key,
-                "request_id": got.reply.request_id,
-                "latency_s": None if got.latency_s is None else round(got.latency_s, 4),
-                "prompt_tokens": got.reply.prompt_tokens,
-                "completion_tokens": got.reply.completion_tokens,
-                "cache_hit": got.hit,
-                "parse_status": status,
-                "error": error,
-                "reask": reask,
-                "structured": self._structured,
-                "fallback": None,
-            }
+        self._record(
+            question,
+            got.key,
+            request_id=got.reply.request_id,
+            latency_s=None if got.latency_s is None else round(got.latency_s, 4),
+            prompt_tokens=got.reply.prompt_tokens,
+            completion_tokens=got.reply.completion_tokens,
+            cache_hit=got.hit,
+            parse_status=status,
+            error=error,
+            reask=reask,
         )
