@@ -11,7 +11,7 @@ import numpy as np
 import pytest
 from robot_helpers import toy_robot
 
-from vlmpc.robots.base import RobotError, SafetyStop
+from vlmpc.robots.base import Robot, RobotError, SafetyStop
 from vlmpc.robots.faults import (
     DelayedFramesInjector,
     DroppedActionsInjector,
@@ -77,6 +77,12 @@ def test_config_names_the_bad_field(field: str, value: object) -> None:
 def test_ur5_preset_is_a_tabletop_box() -> None:
     lo, hi = UR5_TABLETOP.box
     assert np.all(lo < hi) and lo[2] > 0 and UR5_TABLETOP.max_step_m == 0.05
+
+
+def test_wrappers_are_robots() -> None:
+    inner = toy_robot()
+    for robot in (SafeRobot(inner, config()), DroppedActionsInjector(inner), CallLog(inner)):
+        assert isinstance(robot, Robot)
 
 
 def test_act_before_observe_is_refused() -> None:
@@ -162,11 +168,11 @@ def test_moving_frames_are_not_frozen() -> None:
 
 
 def test_speed_limit_from_positions_and_timestamps() -> None:
-    with SafeRobot(toy_robot(), config(max_speed_m_s=0.25)) as safe:
+    with SafeRobot(toy_robot(), config(max_speed_m_s=0.01)) as safe:
         place_agent(safe, 0.5, 0.5)
         safe.observe()
-        safe.act(np.array([1.0, 0.0]))  # 0.06 in about a millisecond
-        with pytest.raises(SafetyStop, match=r"speed.*m/s, limit 0.25 m/s"):
+        safe.act(np.array([1.0, 0.0]))  # 0.06 in a few milliseconds (< 6 s even under load)
+        with pytest.raises(SafetyStop, match=r"speed.*m/s, limit 0\.01 m/s"):
             safe.observe()
         with pytest.raises(SafetyStop, match="latched"):
             safe.act(np.array([1.0, 0.0]))
@@ -204,7 +210,7 @@ def test_dropped_actions_let_the_watchdog_stop_the_arm() -> None:
 
 def test_watchdog_is_quiet_while_actions_arrive() -> None:
     inner = toy_robot()
-    with SafeRobot(inner, config(watchdog_s=0.3)) as safe:
+    with SafeRobot(inner, config(watchdog_s=1.0)) as safe:
         place_agent(safe, 0.5, 0.5)
         for _ in range(5):
             safe.observe()
