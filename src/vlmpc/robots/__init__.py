@@ -17,7 +17,9 @@ Modules: ``safety`` (`SafeRobot`, `SafetyConfig`, the `UR5_TABLETOP` preset, `In
 rehearsals), ``ur`` (UR5 / UR5e through ur_rtde, extra ``ur``), ``cameras`` (`OpenCVCamera`,
 `RealSenseCamera`, extra ``realsense``), ``factory`` (`make_robot`, `make_camera`, the ``ROBOTS``
 and ``CAMERAS`` registries), ``env`` (`RobotEnv`: a robot through the episode loop's env
-interface), ``tool_space`` (the (dx, dy, dz, grip) action shared with the simulated UR5 world).
+interface), ``grippers`` (`GripperDriver`, `DigitalOutputGripper`), ``guards`` (the watchdog and
+the signal handlers), ``limits`` (the config and record types), ``extras`` (the one import guard),
+``tool_space`` (the (dx, dy, dz, grip) action shared with the simulated UR5 world).
 
 Every real arm runs as ``with make_robot("ur", host, "opencv:0") as robot: ...``: the factory
 wraps it in `SafeRobot`, whose context manager connects, installs the SIGINT / SIGTERM handlers
