@@ -7,7 +7,8 @@ World frame: the robot base stands on the table top at the origin, z up; the arm
   body i+1 sits at (a_i, 0, d_i) in body i's frame, turned by R_x(α_i); each joint turns about
   its body's z. The base is turned by π about z so that the DH zero pose reaches towards +x.
   Links are capsules along each DH segment (visual only: the arm does not collide), driven by
-  stiff position servos with gravity compensation.
+  stiff position servos (kp 20000 N·m/rad: sub-millimetre tracking of a 3 cm step) with gravity
+  compensation and the UR5's joint torque limits (150 N·m for joints 1–3, 28 N·m for 4–6).
 - **Gripper**: a palm on the flange and two fingers on slide joints along the hand's y axis
   (opening ``FINGER_OPEN`` each side). The tool centre point (site "tcp") lies between the finger
   pads, ``TCP_ABOVE_TIPS`` above the fingertips. Only the fingers collide, and only with the
@@ -82,7 +83,7 @@ BOWL_WALL_TOP = 0.045
 LAMP_BASE = (0.06, 0.015)  # radius, half height
 SWITCH_POS = (0.0, 0.11)  # switch centre in the lamp's frame (m): beside the lamp
 SWITCH_BOX_HALF = (0.035, 0.035, 0.015)
-SWITCH_HALF = (0.02, 0.008)  # radius, half height
+SWITCH_HALF = (0.025, 0.008)  # radius, half height
 SWITCH_TOP = 2 * SWITCH_BOX_HALF[2] + 2 * SWITCH_HALF[1]  # table -> switch top, unpressed
 
 CAMERA_POS = (1.15, 0.0, 0.72)
@@ -388,7 +389,13 @@ def build_mjcf(
     }
   </equality>
   <actuator>
-    {"".join(f'<position name="j{n}" joint="j{n}" kp="3000" kv="150" />' for n in range(1, 7))}
+    {
+        "".join(
+            f'<position name="j{n}" joint="j{n}" kp="20000" kv="300" '
+            f'forcerange="-{150 if n <= 3 else 28} {150 if n <= 3 else 28}"/>'
+            for n in range(1, 7)
+        )
+    }
     <position name="finger_left" joint="finger_left" kp="300" kv="10"/>
     <position name="finger_right" joint="finger_right" kp="300" kv="10"/>
   </actuator>

@@ -8,7 +8,7 @@ restored from a saved state publishes the same waypoint, and the oracle VLM can 
 entity is a place ("subgoal_fixed"). `ScriptedSolver` turns the published waypoint into a
 `TOOL_SPACE` action: the position error in units of ``METRES_PER_UNIT``, clipped to ±1 per axis.
 
-Phases (each advances when the tool is within ``XY_TOL`` / ``Z_TOL`` of its waypoint):
+Phases (each advances when the tool is within ``XY_TOL`` / ``Z_TOL`` of its waypoint, per axis):
 
 - grasp (towel, banana): above the object at ``HOVER_Z``, down to the grasp height, close; jaws
   closed on nothing (a missed grasp) reopen and rise first;
@@ -38,8 +38,8 @@ if TYPE_CHECKING:
 
 __all__ = ["ORACLE_GUIDES", "Plan", "ScriptedSolver", "plan", "run_solver"]
 
-XY_TOL = 0.015
-Z_TOL = 0.015
+XY_TOL = 0.018  # per axis, so that sign steps stopping in a 1.5 cm dead zone advance
+Z_TOL = 0.018
 HOVER_Z = 0.10
 GRASP_Z = {"towel": 0.012, "banana": 0.02}
 LIFT_TCP = 0.15
@@ -48,20 +48,26 @@ RELEASE_Z = 0.09
 WIPE_CARRY_Z = 0.10
 WIPE_Z = 0.015
 PRESS_HOVER = SWITCH_TOP + 0.05
-PRESS_Z = SWITCH_TOP + TCP_ABOVE_TIPS - 0.02
+PRESS_Z = SWITCH_TOP + TCP_ABOVE_TIPS - 0.03  # 3 cm down: past the latch, and beyond the dead zone
 BOTTLE_CLEARANCE = 0.13
 WIPE_DONE = 0.9
 
 # The oracle VLM's table for this world (`vlmpc.vlm.knowledge.Guide`): follow the published
-# waypoint. Dead zone 1 cm, under the solver's 1.5 cm tolerances, so sign answers never stall
-# short of a waypoint the solver still waits for.
+# waypoint. Dead zone 1.5 cm = half of a full 3 cm step, so full sign steps settle instead of
+# oscillating about a waypoint; under the solver's 1.8 cm per-axis tolerances, so they never
+# stall short of a waypoint the solver still waits for.
+_DEAD_ZONE = 0.015
 ORACLE_GUIDES: dict[str, Guide] = {
-    "grasp_towel": Guide("grasp the towel and lift it", multi_stage=False, dead_zone_m=0.01),
-    "put_banana": Guide("grasp the banana, then open the gripper over the bowl", dead_zone_m=0.01),
-    "turn_on_lamp": Guide("press the lamp's push switch", multi_stage=False, dead_zone_m=0.01),
+    "grasp_towel": Guide("grasp the towel and lift it", multi_stage=False, dead_zone_m=_DEAD_ZONE),
+    "put_banana": Guide(
+        "grasp the banana, then open the gripper over the bowl", dead_zone_m=_DEAD_ZONE
+    ),
+    "turn_on_lamp": Guide(
+        "press the lamp's push switch", multi_stage=False, dead_zone_m=_DEAD_ZONE
+    ),
     "wipe_water": Guide(
         "grasp the towel, then wipe the water with it; keep clear of the bottle",
-        dead_zone_m=0.01,
+        dead_zone_m=_DEAD_ZONE,
     ),
 }
 
@@ -108,11 +114,16 @@ def _detour(p: np.ndarray, g: np.ndarray, c: np.ndarray, r: float) -> np.ndarray
     return c + (r + 0.03) * n
 
 
+def _off(a: np.ndarray, b: np.ndarray) -> float:
+    """Largest per-axis xy distance (m) between points ``a`` and ``b``."""
+    return float(np.max(np.abs(np.asarray(a)[:2] - np.asarray(b)[:2])))
+
+
 def _grasp(ee: np.ndarray, obj: np.ndarray, name: str, grip_open: bool) -> Plan:
     z = GRASP_Z[name]
     if not grip_open:  # closed on nothing: reopen, rising clear first
         return Plan(_at(ee, max(float(ee[2]), z + 0.04)), 0, name, False, f"reopen over {name}")
-    dxy = float(np.linalg.norm(ee[:2] - obj[:2]))
+    dxy = _off(ee, obj)
     if dxy > 0.04:
         return Plan(_at(obj, HOVER_Z), 0, name, False, f"above the {name}")
     if dxy > XY_TOL or abs(float(ee[2]) - z) > Z_TOL:
@@ -136,7 +147,7 @@ def plan(task: str, env: UR5TableEnv) -> Plan:
             return Plan(_at(ee, 0.2), 0, "bowl", True, "rise from the bowl")
         if not held:
             return _grasp(ee, pos["banana"], "banana", env.grip_open)
-        if float(np.linalg.norm(ee[:2] - bowl[:2])) > XY_TOL:
+        if _off(ee, bowl) > XY_TOL:
             if float(ee[2]) < CARRY_Z - 0.02:
                 return Plan(_at(ee, CARRY_Z), 1, "bowl", True, "lift the banana")
             return Plan(_at(bowl, CARRY_Z), 1, "bowl", True, "carry the banana over the bowl")
@@ -146,7 +157,7 @@ def plan(task: str, env: UR5TableEnv) -> Plan:
         s = pos["switch"]
         if env.lamp_on:
             return Plan(_at(s, 0.16), 1, "lamp", True, "rise from the switch")
-        if float(np.linalg.norm(ee[:2] - s[:2])) > XY_TOL:
+        if _off(ee, s) > XY_TOL:
             return Plan(_at(s, PRESS_HOVER), 1, "lamp", True, "above the switch")
         return Plan(_at(s, PRESS_Z), 1, "lamp", True, "press the switch")
     if task == "wipe_water":
@@ -158,6 +169,8 @@ def _wipe_plan(env: UR5TableEnv, pos: dict[str, np.ndarray], ee: np.ndarray, hel
     bottle = pos["bottle"][:2]
 
     def travel(goal_xy: np.ndarray, z: float) -> np.ndarray:
+        if np.linalg.norm(ee[:2] - bottle) < BOTTLE_CLEARANCE:  # near the bottle: no lower
+            z = max(z, float(ee[2]))
         return _at(_detour(ee[:2], goal_xy, bottle, BOTTLE_CLEARANCE), z)
 
     if not held:

@@ -256,6 +256,8 @@ class UR5TableEnv:
         self._set_wiped(e[16:] > 0.5)
         mj.mj_forward(self.model, self.data)
         self._version += 1
+        if np.isfinite(state).all():
+            self._last_good = state.copy()
 
     def _set_lamp(self, on: bool) -> None:
         self.lamp_on = on
@@ -382,6 +384,9 @@ class UR5TableEnv:
             poses, overlaps = sample_layout(self.task, rng)
             self.rejected_starts["overlap"] += overlaps
             tool = np.array([rng.uniform(0.40, 0.50), rng.uniform(-0.10, 0.10), 0.20])
+            if "bottle" in poses and np.linalg.norm(tool[:2] - poses["bottle"][:2]) < 0.16:
+                self.rejected_starts["overlap"] += 1  # the hand would start over the bottle
+                continue
             if self._place(poses, tool):
                 break
             self.rejected_starts["unreachable"] += 1
@@ -431,6 +436,7 @@ class UR5TableEnv:
             mj.mj_step(m, d)
         mj.mj_forward(m, d)
         self._version += 1
+        self._last_good = self.get_state()
         return True
 
     def step(self, action: np.ndarray) -> StepOutcome:
@@ -439,8 +445,9 @@ class UR5TableEnv:
         if self.failed:
             return self._failure(act, clipped)
         t0 = time.perf_counter()
-        before = self.get_state()
-        warn0 = int(self.data.warning[mj.mjtWarning.mjWARN_BADQACC].number)
+        if not (np.isfinite(self.data.qpos).all() and np.isfinite(self.data.qvel).all()):
+            return self._fail(act, clipped)
+        warn0 = self._instability_warnings()
         target = np.clip(self.tool_target + act[:3] * METRES_PER_UNIT, TOOL_LO, TOOL_HI)
         start = self.data.ctrl[:6].copy()
         goal, err = self.ik(target, start)
@@ -464,14 +471,13 @@ class UR5TableEnv:
                 self._wipe()
             if self._switch >= 0 and not self.lamp_on and d.qpos[self._switch] <= SWITCH_PRESSED:
                 self._set_lamp(True)
-        bad = int(d.warning[mj.mjtWarning.mjWARN_BADQACC].number) > warn0
+        bad = self._instability_warnings() > warn0
         if bad or not (np.isfinite(d.qpos).all() and np.isfinite(d.qvel).all()):
-            self.set_state(before)
-            self.failed = True
-            return self._failure(act, clipped)
+            return self._fail(act, clipped)
         mj.mj_forward(m, d)
         self.steps += 1
         self._version += 1
+        self._last_good = self.get_state()
         t1 = time.perf_counter()
         obs = self.observe()
         self.last_step_timing["physics"] = t1 - t0
@@ -485,6 +491,22 @@ class UR5TableEnv:
             "timing": dict(self.last_step_timing),
         }
         return StepOutcome(observation=obs, success=self.is_success(), info=info)
+
+    def _instability_warnings(self) -> int:
+        """MuJoCo's count of bad qpos/qvel/qacc events (it resets the data on each of them)."""
+        w = self.data.warning
+        kinds = (
+            mj.mjtWarning.mjWARN_BADQPOS,
+            mj.mjtWarning.mjWARN_BADQVEL,
+            mj.mjtWarning.mjWARN_BADQACC,
+        )
+        return sum(int(w[k].number) for k in kinds)
+
+    def _fail(self, act: np.ndarray, clipped: bool) -> StepOutcome:
+        """Restores the last finite state and ends the episode as a failure."""
+        self.set_state(self._last_good)
+        self.failed = True
+        return self._failure(act, clipped)
 
     def _failure(self, act: np.ndarray, clipped: bool) -> StepOutcome:
         self.steps += 1
