@@ -13,15 +13,12 @@ autoregressive rollout of K steps (the loss is averaged over the K predicted fra
 
 from __future__ import annotations
 
-import contextlib
 import json
 import math
-import signal
 import time
 from collections.abc import Callable
 from dataclasses import asdict, dataclass, field
 from pathlib import Path
-from types import FrameType
 from typing import Any
 
 import numpy as np
@@ -33,6 +30,7 @@ from vlmpc.prediction.checkpoint import load_checkpoint, save_checkpoint
 from vlmpc.prediction.dmvfn_act import DMVFNAct
 from vlmpc.prediction.metrics import box_masks, psnr
 from vlmpc.prediction.normalization import ActionNorm
+from vlmpc.training.distributed import Distributed, StopFlag
 from vlmpc.training.losses import LossConfig, prediction_loss
 from vlmpc.training.schedule import WarmupCosine
 from vlmpc.training.state import STATE_FILE, TrainState, load_train_state, save_train_state
@@ -111,29 +109,6 @@ class TrainResult:
     samples_per_s: float
 
 
-class _StopFlag:
-    """Turns SIGINT/SIGTERM into a flag checked between steps (a second SIGINT aborts)."""
-
-    def __init__(self) -> None:
-        self.set = False
-        self._old: dict[int, Any] = {}
-
-    def __enter__(self) -> _StopFlag:
-        for sig in (signal.SIGINT, signal.SIGTERM):
-            with contextlib.suppress(ValueError):  # not the main thread: no signal handling
-                self._old[sig] = signal.signal(sig, self._handle)
-        return self
-
-    def _handle(self, signum: int, frame: FrameType | None) -> None:
-        if self.set and signum == signal.SIGINT:
-            raise KeyboardInterrupt
-        self.set = True
-
-    def __exit__(self, *exc: object) -> None:
-        for sig, old in self._old.items():
-            signal.signal(sig, old)
-
-
 class Trainer:
     """Trains one DMVFN-Act model on in-RAM windows.
 
@@ -158,6 +133,7 @@ class Trainer:
         device: str | torch.device = "cpu",
         meta: dict[str, Any] | None = None,
         progress: Callable[[int, int | None, dict[str, float]], None] | None = None,
+        dist: Distributed | None = None,
     ):
         if train_set.horizon != config.multistep:
             raise ValueError(
@@ -175,8 +151,21 @@ class Trainer:
             raise ValueError(
                 f"data frames are {train_set.image_shape}, the model expects ({size}, {size}, 3)"
             )
-        self.device = torch.device(device)
+        self.dist = dist or Distributed()
+        self.device = self.dist.device_for(torch.device(device))
         self.model = model.to(self.device)
+        self.local = self.dist.local_slice(config.batch)  # raises if batch % world != 0
+        # what the training step calls: DDP averages gradients over ranks (a no-op alone)
+        self.net: torch.nn.Module = self.model
+        if self.dist.active:
+            from torch.nn.parallel import DistributedDataParallel
+
+            self.net = DistributedDataParallel(
+                self.model,
+                device_ids=[self.device.index] if self.device.type == "cuda" else None,
+                # the router skips blocks per sample: their weights may get no gradient
+                find_unused_parameters=model.config.use_router,
+            )
         self.norm = action_norm
         self.train_set = train_set
         self.val_set = val_set
@@ -213,6 +202,8 @@ class Trainer:
         return True
 
     def save(self, directory: Path | None = None) -> None:
+        if not self.dist.main:  # rank 0 writes for everyone (same weights after every step)
+            return
         out = directory or self.cfg.out
         meta = {**self.meta, "stage": self.state.stage, "elapsed_s": round(self.state.elapsed_s, 1)}
         save_checkpoint(out, self.model, self.norm, step=self.state.step, meta=meta)
@@ -220,6 +211,8 @@ class Trainer:
             save_train_state(out, self.state, self.optimizer, self.rng, self.gen)
 
     def _log(self, record: dict[str, Any]) -> None:
+        if not self.dist.main:
+            return
         self.metrics_path.parent.mkdir(parents=True, exist_ok=True)
         with open(self.metrics_path, "a", encoding="utf-8") as fh:
             fh.write(json.dumps(record) + "\n")
@@ -254,7 +247,7 @@ class Trainer:
             boxes = boxes.to(self.device)  # (B, K, 4): the box of O_t ∪ O_{t+1} of each step
         for tau in range(steps):
             acts = torch.stack((a_prev, a_cur, future[:, tau]), dim=1)  # (B, 3, A)
-            out = self.model(prev, cur, acts, return_blocks=True, generator=self.gen)
+            out = self.net(prev, cur, acts, return_blocks=True, generator=self.gen)
             box = None if boxes is None else boxes[:, tau]
             loss, t = prediction_loss(out, targets[:, tau], cur, self.cfg.loss, box)
             total = total + loss / steps
@@ -310,16 +303,23 @@ class Trainer:
         rate = 0.0
         interrupted = False
         total = cfg.steps
-        with _StopFlag() as stop:
-            while self._progress() < 1.0:
-                if stop.set:
+        with StopFlag() as stop:
+            while True:
+                # rank 0's clock and anyone's stop request, so all ranks leave the same step
+                self.state.elapsed_s, stopping = self.dist.agree(
+                    self.state.elapsed_s, stop.set, self.device
+                )
+                if self._progress() >= 1.0:
+                    break
+                if stopping:
                     interrupted = True
                     break
                 t0 = time.perf_counter()
                 lr = self.schedule(self.state.step, self._progress())
                 for group in self.optimizer.param_groups:
                     group["lr"] = lr
-                batch = self.train_set.sample(cfg.batch, self.rng)
+                # the same global batch on every rank (same RNG), each training on its slice
+                batch = _rows(self.train_set.sample(cfg.batch, self.rng), self.local)
                 loss, terms = self._loss(batch)
                 if not torch.isfinite(loss):
                     raise FloatingPointError(f"loss became {float(loss)} at step {self.state.step}")
@@ -334,6 +334,7 @@ class Trainer:
                 window_samples += cfg.batch
                 step = self.state.step
                 if step % cfg.log_every == 0:
+                    last_loss = self.dist.mean(last_loss, self.device)
                     now = time.perf_counter()
                     rate = window_samples / max(now - window_start, 1e-9)
                     window_samples, window_start = 0, now
@@ -358,9 +359,13 @@ class Trainer:
         if not interrupted:
             self._validate_and_log()
         self.save()
+        self.dist.barrier()  # nobody leaves before rank 0's checkpoint is on disk
+        last_loss = self.dist.mean(last_loss, self.device)
         return TrainResult(self.state.step, interrupted, last_loss, self.state.best_val, rate)
 
     def _validate_and_log(self) -> None:
+        if not self.dist.main:  # the others go on and wait for rank 0 at the next all-reduce
+            return
         val = self.validate()
         if not val:
             return
@@ -369,3 +374,17 @@ class Trainer:
         if best is None or val["val_psnr"] > best:
             self.state.best_val = val["val_psnr"]
             self.save(self.cfg.out / "best")
+
+
+def _rows(batch: ClipBatch, rows: slice) -> ClipBatch:
+    """Windows ``rows`` of a batch (this rank's part of the global batch)."""
+    if rows == slice(0, len(batch)):
+        return batch
+    return ClipBatch(
+        batch.context[rows],
+        batch.past_actions[rows],
+        batch.actions[rows],
+        batch.targets[rows],
+        None if batch.boxes is None else batch.boxes[rows],
+        None if batch.coverage is None else batch.coverage[rows],
+    )
