@@ -86,9 +86,9 @@ SWITCH_BOX_HALF = (0.035, 0.035, 0.015)
 SWITCH_HALF = (0.025, 0.008)  # radius, half height
 SWITCH_TOP = 2 * SWITCH_BOX_HALF[2] + 2 * SWITCH_HALF[1]  # table -> switch top, unpressed
 
-CAMERA_POS = (1.15, 0.0, 0.72)
+CAMERA_POS = (1.40, 0.0, 0.95)
 CAMERA_TARGET = (0.52, 0.0, 0.0)
-CAMERA_FOVY = 45.0
+CAMERA_FOVY = 42.0
 
 
 def _rgb(c: tuple[float, float, float]) -> str:

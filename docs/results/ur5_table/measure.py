@@ -1,0 +1,120 @@
+"""Measurements of the ur5_table world: scripted-solver rates and per-step costs.
+
+Run from the repository root (CPU only; `MUJOCO_GL=egl`):
+
+    MUJOCO_GL=egl nice -n 10 .venv/bin/python docs/results/ur5_table/measure.py rates
+    MUJOCO_GL=egl nice -n 10 .venv/bin/python docs/results/ur5_table/measure.py speed
+    MUJOCO_GL=egl nice -n 10 .venv/bin/python docs/results/ur5_table/measure.py goals
+"""
+
+from __future__ import annotations
+
+import os
+import sys
+import time
+
+os.environ.setdefault("MUJOCO_GL", "egl")
+
+import mujoco as mj
+import numpy as np
+
+from vlmpc.envs.ur5_scene import OBJECTS, TABLECLOTHS, build_mjcf
+from vlmpc.envs.ur5_solvers import run_solver
+from vlmpc.envs.ur5_table import EPISODE_STEPS, TASKS, UR5TableEnv, tablecloth_for_trial
+
+
+def rates(trials: int = 30) -> None:
+    """Scripted-solver success on seeds 0..trials-1 (tablecloth of trial j), render off."""
+    for task in TASKS:
+        env = UR5TableEnv(task)
+        env.render_enabled = False
+        t0 = time.perf_counter()
+        wins, steps = 0, []
+        for j in range(trials):
+            env.set_tablecloth(tablecloth_for_trial(j))
+            ok, k = run_solver(env, seed=j, max_steps=EPISODE_STEPS)
+            wins += ok
+            if ok:
+                steps.append(k)
+        dt = time.perf_counter() - t0
+        print(
+            f"{task}: {wins}/{trials} = {100 * wins / trials:.1f} % within {EPISODE_STEPS} steps; "
+            f"steps to success mean {np.mean(steps):.1f} max {max(steps)}; "
+            f"rejected starts {env.rejected_starts}; {dt:.1f} s",
+            flush=True,
+        )
+        env.close()
+
+
+def _physics_cost(objects: tuple[str, ...], timestep: float, substeps: int, towel: str) -> float:
+    """Seconds of physics per 0.1 s control step, arm still and the objects resting."""
+    model = mj.MjModel.from_xml_string(build_mjcf(objects, TABLECLOTHS["grey"], timestep, towel))
+    data = mj.MjData(model)
+    for _ in range(substeps):
+        mj.mj_step(model, data)
+    n = 20
+    t0 = time.perf_counter()
+    for _ in range(n * substeps):
+        mj.mj_step(model, data)
+    return (time.perf_counter() - t0) / n
+
+
+def speed() -> None:
+    """Physics (per control step) and render cost (per frame), default vs chosen settings."""
+    print("physics per 0.1 s control step (ms): MuJoCo default dt 2 ms x 50 | chosen 4 ms x 25")
+    for task in TASKS:
+        a = _physics_cost(OBJECTS[task], 0.002, 50, "articulated")
+        b = _physics_cost(OBJECTS[task], 0.004, 25, "articulated")
+        print(f"  {task:13s} {1e3 * a:7.2f} | {1e3 * b:7.2f}")
+    for towel in ("articulated", "flex"):
+        a = _physics_cost(("towel",), 0.002, 50, towel)
+        b = _physics_cost(("towel",), 0.004, 25, towel)
+        print(f"  towel alone, {towel:11s} {1e3 * a:7.2f} | {1e3 * b:7.2f}")
+    print("env step (ms; physics + IK, render + boxes), solver actions, 40 steps of put_banana:")
+    settings = {
+        "default (2 ms x 50, shadows, 4x MSAA)": dict(
+            timestep=0.002, substeps=50, shadows=True, offsamples=4
+        ),
+        "chosen (4 ms x 25, no shadows, no MSAA)": dict(
+            timestep=0.004, substeps=25, shadows=False, offsamples=0
+        ),
+    }
+    from vlmpc.envs.ur5_solvers import ScriptedSolver
+
+    for label, kw in settings.items():
+        for size in (64, 256):
+            env = UR5TableEnv("put_banana", image_size=size, **kw)  # type: ignore[arg-type]
+            obs = env.reset(seed=0)
+            solver = ScriptedSolver("put_banana")
+            acc: dict[str, list[float]] = {"physics": [], "render": [], "privileged": []}
+            for _ in range(40):
+                out = env.step(solver.act(obs))
+                obs = out.observation
+                for k in acc:
+                    acc[k].append(out.info["timing"][k])
+            env.close()
+            parts = ", ".join(f"{k} {1e3 * np.median(v):.2f}" for k, v in acc.items())
+            print(f"  {label}, {size}px: {parts}")
+
+
+def goals(directory: str = "goals/ur5_table", count: int = 30) -> None:
+    """Generates, saves and verifies the shipped goal instances (seed 0, noise 0.1, 64 px)."""
+    from vlmpc.envs.ur5_goals import generate_goals, save_goals, verify_goals
+
+    for task in TASKS:
+        t0 = time.perf_counter()
+        g, failures = generate_goals(task, count=count, seed=0)
+        path = save_goals(directory, g)
+        bad = verify_goals(g)
+        print(
+            f"{task}: {len(g)} instances, {failures} failed seeds, solve steps mean "
+            f"{g.solve_steps.mean():.1f} max {g.solve_steps.max()}, verify failures {bad}, "
+            f"{path.stat().st_size / 1024:.0f} KiB, {time.perf_counter() - t0:.1f} s",
+            flush=True,
+        )
+
+
+if __name__ == "__main__":
+    {"rates": rates, "speed": speed, "goals": goals}[
+        sys.argv[1] if len(sys.argv) > 1 else "rates"
+    ]()
