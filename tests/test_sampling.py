@@ -127,6 +127,17 @@ def test_sampler_wires_config_and_checks_sigma_length() -> None:
         GaussianSampler(SamplingConfig(sigma=(0.1, 0.2)), DESK)
 
 
+def test_sigma_rotation_replaces_sigma_on_rotation_axes_only() -> None:
+    sampler = GaussianSampler(SamplingConfig(sigma=(0.5,), sigma_rotation=0.1), DESK)
+    np.testing.assert_allclose(sampler.sigma, [0.5, 0.5, 0.5, 0.1, 0.5])
+    np.testing.assert_allclose(GaussianSampler(SamplingConfig(sigma=(0.5,)), DESK).sigma, [0.5] * 5)
+    np.testing.assert_allclose(  # a world without rotation axes is unchanged
+        GaussianSampler(SamplingConfig(sigma=(2.0,), sigma_rotation=0.0), WIDE).sigma, [2.0, 2.0]
+    )
+    with pytest.raises(ValueError, match="sigma_rotation"):
+        SamplingConfig(sigma_rotation=-0.1)
+
+
 def test_sample_sequences_rejects_bad_shapes() -> None:
     rng = np.random.default_rng(0)
     with pytest.raises(ValueError, match="mu must have shape"):

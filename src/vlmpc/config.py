@@ -68,6 +68,8 @@ class SamplingConfig:
         w_sub: w_sub, weight of μ_sub in μ_t (eq. 3).
         ar_beta: β of the AR(1) time-correlated noise, 0 = white noise. As in VP²:
             n_0 = σ·ε_0, n_τ = β·n_{τ-1} + (1 − β)·σ·ε_τ.
+        sigma_rotation: σ on the ``ActionSpace``'s rotation axes only, replacing ``sigma``'s
+            value there; None keeps ``sigma`` on every axis.
     """
 
     num_samples: int = 200
@@ -78,8 +80,16 @@ class SamplingConfig:
     w_vlm: float = 0.5
     w_sub: float = 0.5
     ar_beta: float = 0.0
+    sigma_rotation: float | None = None
 
     def __post_init__(self) -> None:
+        _check(
+            self.sigma_rotation is None
+            or (math.isfinite(self.sigma_rotation) and self.sigma_rotation >= 0),
+            "SamplingConfig.sigma_rotation",
+            "None or finite and >= 0",
+            self.sigma_rotation,
+        )
         _check(
             self.num_samples >= 1, "SamplingConfig.num_samples (N)", "an int >= 1", self.num_samples
         )

@@ -17,8 +17,7 @@ from __future__ import annotations
 import numpy as np
 
 from vlmpc.config import SamplingConfig
-from vlmpc.types import ActionSpace
-from vlmpc.vlm.base import DirectionProposal
+from vlmpc.types import ActionSpace, DirectionProposal
 
 __all__ = [
     "GaussianSampler",
@@ -156,7 +155,7 @@ class GaussianSampler:
     """The sampling stage: eqs. 2–3 and S_t for one world's action space.
 
     Args:
-        config: N, T, σ, w_m, w_r, w_VLM, w_sub, β.
+        config: N, T, σ (and σ on the rotation axes), w_m, w_r, w_VLM, w_sub, β.
         action_space: the world's axes.
     """
 
@@ -164,6 +163,8 @@ class GaussianSampler:
         self.config = config
         self.action_space = action_space
         self.sigma = np.asarray(config.sigma_for(action_space.dim), dtype=np.float64)
+        if config.sigma_rotation is not None:
+            self.sigma[list(action_space.rotation)] = config.sigma_rotation
 
     def vlm_mean(self, proposal: DirectionProposal) -> np.ndarray:
         """Eq. 2 with this config's w_m, w_r; (A,)."""
