@@ -255,3 +255,176 @@ def test_all_to_areas_subgoals_follow_the_assignment():
         assert np.linalg.norm(np.asarray(s.target) - AREAS[a]) < area_radius(a) - 0.04
     with pytest.raises(ValueError, match="assignment"):
         subgoals(BoardGoal("all_to_areas"), pos, BLOCKS_8)
+
+
+# ---- paraphrases: negations, synonyms, every/all/each (issue 18) ------------------------------
+
+
+def _near(block, other):
+    return BoardGoal("block_to_block", block=block, other=other)
+
+
+def _apart(block, other):
+    return BoardGoal("separate", block=block, other=other)
+
+
+ALL = BoardGoal("all_to_areas")
+
+PARAPHRASES = [
+    # negations: what is negated is no goal
+    (
+        "don't touch the red moon, push the blue cube to the left",
+        _to_area("blue_cube", "center_left"),
+    ),
+    (
+        "Don't touch the red moon; push the blue cube to the left.",
+        _to_area("blue_cube", "center_left"),
+    ),
+    (
+        "do not move the red moon and push the blue cube to the top left corner",
+        _to_area("blue_cube", "top_left"),
+    ),
+    (
+        "push the blue cube to the left without touching the red moon",
+        _to_area("blue_cube", "center_left"),
+    ),
+    ("push the blue cube, not the red moon, to the left", _to_area("blue_cube", "center_left")),
+    ("avoid the red moon and slide the green star to the bottom", _to_area("green_star", "bottom")),
+    (
+        "leave the red moon alone and push the blue cube to the right side",
+        _to_area("blue_cube", "center_right"),
+    ),
+    (
+        "keep the yellow star where it is, move the green cube to the middle",
+        _to_area("green_cube", "center"),
+    ),
+    (
+        "the blue cube must not be touched, move the green star to the center",
+        _to_area("green_star", "center"),
+    ),
+    (
+        "do not push the red moon to the top, push the blue cube to the top",
+        _to_area("blue_cube", "top"),
+    ),
+    ("slide the red moon to the top right, not the top left", _to_area("red_moon", "top_right")),
+    # synonyms of areas
+    ("push the red moon to the upper left", _to_area("red_moon", "top_left")),
+    ("push the red moon to the upper right corner", _to_area("red_moon", "top_right")),
+    ("move the yellow pentagon to the bottom-left", _to_area("yellow_pentagon", "bottom_left")),
+    ("Put the green star in the lower right corner", _to_area("green_star", "bottom_right")),
+    ("push the red moon to the far left", _to_area("red_moon", "center_left")),
+    ("push the red moon to the left-hand side of the table", _to_area("red_moon", "center_left")),
+    ("push the red moon towards the top edge of the board", _to_area("red_moon", "top")),
+    ("push the red moon into the middle of the table", _to_area("red_moon", "center")),
+    ("push the red moon to the centre", _to_area("red_moon", "center")),
+    ("push the red moon to the left middle", _to_area("red_moon", "center_left")),
+    ("push the red moon to the upper part of the board", _to_area("red_moon", "top")),
+    ("push the red moon to the lower half", _to_area("red_moon", "bottom")),
+    (
+        "move the red moon from the top left to the bottom right",
+        _to_area("red_moon", "bottom_right"),
+    ),
+    ("in the top left corner, put the red moon", _to_area("red_moon", "top_left")),
+    ("move red moon top left", _to_area("red_moon", "top_left")),
+    ("push the yellow star to the right now", _to_area("yellow_star", "center_right")),
+    ("could you move the blue cube to the right?", _to_area("blue_cube", "center_right")),
+    # synonyms of shapes
+    ("move the red crescent to the lower left", _to_area("red_moon", "bottom_left")),
+    ("move the red crescent moon to the bottom right corner", _to_area("red_moon", "bottom_right")),
+    ("slide the blue half moon to the center", _to_area("blue_moon", "center")),
+    ("push the red-coloured moon to the bottom left", _to_area("red_moon", "bottom_left")),
+    ("move the blue box away from the yellow pentagon", _apart("blue_cube", "yellow_pentagon")),
+    ("push the green square far from the red moon", _apart("green_cube", "red_moon")),
+    # two blocks
+    ("push the red moon right next to the blue cube", _near("red_moon", "blue_cube")),
+    ("bring the red moon and the blue cube together", _near("red_moon", "blue_cube")),
+    ("push the red moon so it touches the blue cube", _near("red_moon", "blue_cube")),
+    ("nudge the yellow pentagon close to the green star", _near("yellow_pentagon", "green_star")),
+    ("put the red pentagon against the blue cube", _near("red_pentagon", "blue_cube")),
+    ("next to the blue cube, put the red moon", _near("red_moon", "blue_cube")),
+    ("keep the red moon away from the blue cube", _apart("red_moon", "blue_cube")),
+    ("split up the red moon and the blue cube", _apart("red_moon", "blue_cube")),
+    ("push the red moon and the blue cube apart", _apart("red_moon", "blue_cube")),
+    # every / all / each
+    ("move every block to a different area", ALL),
+    ("put each block in its own area", ALL),
+    ("put all four blocks in different areas", ALL),
+    ("place all of the blocks in separate areas of the table", ALL),
+    ("spread the blocks over distinct regions", ALL),
+    ("separate all the blocks into different areas", ALL),
+    ("make sure no two blocks share an area", ALL),
+    ("each block should be in a different area", ALL),
+]
+
+REFUSALS = [
+    (
+        "put every block in a different corner",
+        "every block in a different corner; the board's all-blocks task is every block in a "
+        "different area",
+    ),
+    ("put all blocks on different sides", "every block in a different side"),
+    ("move every block to the top left", "puts every block in one area (top left)"),
+    ("push all the blocks", "says what to do with every block but not where"),
+    (
+        "move all blocks to different areas except the red moon",
+        "keeps red moon out of 'every block'",
+    ),
+    (
+        "don't touch the red moon, put every block in a different area",
+        "keeps red moon out of 'every block'",
+    ),
+    ("don't touch the red moon", "says only what not to do (with red moon)"),
+    ("never move the red moon and never move the blue cube", "says only what not to do"),
+    ("push the red moon not to the left", "no area of the board (only where not to go: left)"),
+    ("push the red moon to the top corner", "'top corner' is no single corner"),
+    ("push the red moon to the right hand corner", "'right hand corner' is no single corner"),
+    ("move the red moon up", "no area of the board ('up' is a direction)"),
+    ("push the red block to the top", "names no block ('red block' gives a colour but no shape)"),
+    ("push the crescent to the top", "names no block ('crescent' gives a shape but no colour)"),
+    ("push the crescent moon next to the red moon", "does not say which block ('crescent moon'"),
+    ("push the purple moon to the top", "names no block ('purple moon': no block is purple)"),
+    ("push the red triangle to the top", "no block is a triangle"),
+    ("push the red moon to the left of the blue cube", "places a block relative to the blue cube"),
+    ("put the red moon on top of the blue cube", "asks to stack blocks"),
+    (
+        "push the red moon next to the blue cube in the top left corner",
+        "names two blocks and area(s) (top left corner)",
+    ),
+    (
+        "push the red moon to the top and the blue cube to the bottom",
+        "names two blocks and area(s) (top, bottom)",
+    ),
+    ("push the red moon and the blue cube", "names two blocks but not how they relate"),
+    ("push the red moon next to the red moon", "relates the red moon to itself"),
+    ("separate the red moon", "separating needs exactly two blocks"),
+]
+
+
+@pytest.mark.parametrize(("text", "goal"), PARAPHRASES)
+def test_paraphrase_table(text, goal):
+    assert parse_instruction(text) == goal
+
+
+@pytest.mark.parametrize(("text", "message"), REFUSALS)
+def test_refusals_say_what_was_not_understood(text, message):
+    with pytest.raises(ValueError) as err:
+        parse_instruction(text)
+    said = str(err.value)
+    assert message in said, said
+    assert said.startswith(f"instruction {text!r} ") and "\n" not in said
+
+
+def test_the_table_is_large_enough():
+    assert len(PARAPHRASES) >= 40 and len(PARAPHRASES) + len(REFUSALS) >= 70
+
+
+def test_the_parser_module_imports_on_its_own():
+    import subprocess
+    import sys
+
+    code = (
+        "from vlmpc.envs.board_instructions import parse_instruction as p; "
+        "print(p('push the red moon to the upper left').area)"
+    )
+    out = subprocess.run([sys.executable, "-c", code], capture_output=True, text=True, check=True)
+    assert out.stdout.strip() == "top_left"

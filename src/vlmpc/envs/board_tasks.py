@@ -1,4 +1,4 @@
-"""Tasks of the block board: goals, instruction templates, the parser, success tests, sub-goals.
+"""Tasks of the block board: goals, success tests, sub-goals (instructions: board_instructions).
 
 Four task kinds (``BoardGoal.kind``):
 
@@ -24,12 +24,11 @@ point beside the other block on the mover's side; ``separate`` targets a point
 
 from __future__ import annotations
 
-import re
 from dataclasses import dataclass
 
 import numpy as np
 
-from vlmpc.envs.board_scene import BOARD_X, BOARD_Y, SHAPES
+from vlmpc.envs.board_scene import BOARD_X, BOARD_Y
 
 __all__ = [
     "AREAS",
@@ -84,43 +83,6 @@ SEPARATE_TARGET = 0.19
 SEPARATE_START_GAP = 0.02
 
 TASK_KINDS: tuple[str, ...] = ("block_to_area", "block_to_block", "separate", "all_to_areas")
-
-# How areas are said; the first phrase is the one `render_instruction` writes.
-AREA_PHRASES: dict[str, tuple[str, ...]] = {
-    "top_left": ("top left corner", "top left", "upper left corner"),
-    "top_right": ("top right corner", "top right", "upper right corner"),
-    "bottom_left": ("bottom left corner", "bottom left", "lower left corner"),
-    "bottom_right": ("bottom right corner", "bottom right", "lower right corner"),
-    "top": ("top center", "top", "top middle", "top edge"),
-    "bottom": ("bottom center", "bottom", "bottom middle", "bottom edge"),
-    "center_left": ("left side", "center left", "middle left", "left"),
-    "center_right": ("right side", "center right", "middle right", "right"),
-    "center": ("center", "middle", "center of the board", "middle of the board"),
-}
-
-# Instruction templates per kind; {block}, {other} are block phrases ("red moon"), {area} an
-# area phrase. Index 0 is the canonical one.
-TEMPLATES: dict[str, tuple[str, ...]] = {
-    "block_to_area": (
-        "push the {block} to the {area}",
-        "move the {block} to the {area}",
-        "slide the {block} to the {area} of the board",
-    ),
-    "block_to_block": (
-        "push the {block} next to the {other}",
-        "move the {block} to the {other}",
-        "put the {block} beside the {other}",
-    ),
-    "separate": (
-        "separate the {block} from the {other}",
-        "pull the {block} away from the {other}",
-        "move the {block} away from the {other}",
-    ),
-    "all_to_areas": (
-        "move all blocks to different areas of the board",
-        "push every block to a different area of the board",
-    ),
-}
 
 
 @dataclass(frozen=True)
@@ -178,97 +140,8 @@ def area_radius(area: str) -> float:
     return CENTER_RADIUS if area == "center" else AREA_RADIUS
 
 
-def _phrase(block: str) -> str:
-    return block.replace("_", " ")
-
-
-def render_instruction(goal: BoardGoal, variant: int = 0) -> str:
-    """The instruction text of ``goal``, using template ``variant`` (0: canonical)."""
-    templates = TEMPLATES[goal.kind]
-    template = templates[variant % len(templates)]
-    return template.format(
-        block=_phrase(goal.block) if goal.block else "",
-        other=_phrase(goal.other) if goal.other else "",
-        area=AREA_PHRASES[goal.area][0] if goal.area else "",
-    )
-
-
-# ---- parsing --------------------------------------------------------------------------------
-
-_COLORS = ("red", "blue", "green", "yellow")
-_SHAPE_WORDS = {
-    "moon": "moon",
-    "crescent": "moon",
-    "pentagon": "pentagon",
-    "cube": "cube",
-    "square": "cube",
-    "block": None,
-    "star": "star",
-}
-_BLOCK_RE = re.compile(r"\b(red|blue|green|yellow)\s+(moon|crescent|pentagon|cube|square|star)\b")
-
-
-def _normalise(text: str) -> str:
-    text = text.lower().replace("-", " ")
-    text = re.sub(r"[^a-z ]+", " ", text)
-    return re.sub(r"\s+", " ", text).strip()
-
-
-def _blocks_in(text: str) -> list[str]:
-    out = []
-    for colour, word in _BLOCK_RE.findall(text):
-        shape = _SHAPE_WORDS[word]
-        assert shape in SHAPES
-        out.append(f"{colour}_{shape}")
-    return out
-
-
-def _area_in(text: str) -> str | None:
-    """The area named after "to/in/into/toward (the)" (the longest matching phrase wins)."""
-    best: tuple[int, str] | None = None
-    for area, phrases in AREA_PHRASES.items():
-        for phrase in phrases:
-            said = re.search(rf"\b(to|in|into|toward|towards) (the )?{phrase}\b", text)
-            if said and (best is None or len(phrase) > best[0]):
-                best = (len(phrase), area)
-    return None if best is None else best[1]
-
-
-def parse_instruction(text: str) -> BoardGoal:
-    """Parses an instruction of any `TEMPLATES` form (and close paraphrases) into a goal.
-
-    Accepts case, punctuation and hyphen variations, "crescent" for moon, "square" for cube,
-    and every phrase of `AREA_PHRASES`.
-
-    Raises:
-        ValueError: when the text names no known task, an unknown block, or is ambiguous.
-    """
-    t = _normalise(text)
-    if re.search(r"\b(all|every|each)\b.*\bblocks?\b", t) and re.search(r"\bareas?\b", t):
-        return BoardGoal("all_to_areas")
-    blocks = _blocks_in(t)
-    if not blocks:
-        raise ValueError(
-            f"instruction {text!r} names no block; blocks are "
-            f"'<red|blue|green|yellow> <moon|pentagon|cube|star>'"
-        )
-    for b in blocks:
-        if b not in BLOCKS_8:
-            raise ValueError(f"instruction {text!r} names {_phrase(b)!r}, not on this board")
-    if re.search(r"\b(separate|apart|away from)\b", t):
-        if len(blocks) != 2:
-            raise ValueError(f"instruction {text!r}: separating needs exactly two blocks")
-        return BoardGoal("separate", block=blocks[0], other=blocks[1])
-    if len(blocks) == 2:
-        return BoardGoal("block_to_block", block=blocks[0], other=blocks[1])
-    if len(blocks) > 2:
-        raise ValueError(f"instruction {text!r} names {len(blocks)} blocks; at most 2 expected")
-    area = _area_in(t)
-    if area is None:
-        raise ValueError(f"instruction {text!r} names a block but no area of the board")
-    return BoardGoal("block_to_area", block=blocks[0], area=area)
-
-
+# The instruction templates, the parser and its vocabulary live in board_instructions (imported
+# at the end: it builds the goals defined here); their names stay importable from this module.
 # ---- sampling, success, reward --------------------------------------------------------------
 
 
@@ -430,3 +303,11 @@ def subgoals(
     pick = next((i for i, d in enumerate(dists) if d >= SEPARATE_DISTANCE + 0.02), None)
     target = candidates[int(np.argmax(dists)) if pick is None else pick]
     return [Subgoal(goal.block, (float(target[0]), float(target[1])), 0.03, ok)]
+
+
+from vlmpc.envs.board_instructions import (  # noqa: E402  (after BoardGoal: see above)
+    AREA_PHRASES,
+    TEMPLATES,
+    parse_instruction,
+    render_instruction,
+)

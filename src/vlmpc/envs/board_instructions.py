@@ -1,0 +1,573 @@
+"""Instructions of the block board: the templates, the words for areas and blocks, the parser.
+
+`parse_instruction` turns an instruction into a `vlmpc.envs.board_tasks.BoardGoal`, or refuses it
+with a `ValueError` that says what it did not understand. It reads instructions as mentions:
+
+- **blocks**: a colour and a shape ("red moon"); shape synonyms "crescent" / "crescent moon" /
+  "half moon" (moon), "square" / "box" (cube); "red coloured moon" too. A colour or a shape alone
+  ("the red block", "the crescent") does not say which block, and is refused.
+- **areas**: a vertical part (top / upper, bottom / lower, center / centre / middle) and a
+  horizontal one (left, right, center), in either order, with an optional noun (corner, side,
+  edge, area, part, …) and "of the board / table": "upper left", "the left-hand side", "middle
+  of the table", "top edge". "top corner" or "left corner" name no single area and are refused;
+  an area after "from" is where a block starts, not where it goes.
+- **negations**: "don't / do not / never / avoid / without …" negate the rest of their clause
+  (clauses end at punctuation, "but", "then", or "and" before a new verb); "not the red moon"
+  negates that mention only; "leave / keep the red moon alone / where it is / in place" too.
+  What is negated is no goal: "don't touch the red moon, push the blue cube to the left" pushes
+  the blue cube.
+- **every / all / each**: "move all blocks to different areas", "put each block in its own
+  area", "spread the blocks over distinct areas" are the all-blocks task; "every block in a
+  different corner", "all blocks to the top", "every block except the red moon" are not tasks
+  of the board and are refused, naming why.
+- **relations**: next to / beside / near / against / together / to the <block> (one block to
+  another); separate / apart / away from / far from (one block from another); "left of the blue
+  cube" (a placement relative to a block) and "on top of the blue cube" (stacking) are refused.
+
+Anything else that names exactly one block and one area is a block-to-area goal.
+"""
+
+from __future__ import annotations
+
+import re
+from dataclasses import dataclass, field
+from typing import TYPE_CHECKING
+
+if TYPE_CHECKING:  # board_tasks imports this module; the goal type is imported when parsing
+    from vlmpc.envs.board_tasks import BoardGoal
+
+__all__ = ["AREA_PHRASES", "TEMPLATES", "parse_instruction", "render_instruction"]
+
+# How areas are said; the first phrase is the one `render_instruction` writes. The parser reads
+# more than these (see the module docstring); each of these must parse to its area.
+AREA_PHRASES: dict[str, tuple[str, ...]] = {
+    "top_left": ("top left corner", "top left", "upper left corner", "upper left"),
+    "top_right": ("top right corner", "top right", "upper right corner", "upper right"),
+    "bottom_left": ("bottom left corner", "bottom left", "lower left corner", "lower left"),
+    "bottom_right": ("bottom right corner", "bottom right", "lower right corner", "lower right"),
+    "top": ("top center", "top", "top middle", "top edge", "upper edge"),
+    "bottom": ("bottom center", "bottom", "bottom middle", "bottom edge", "lower edge"),
+    "center_left": ("left side", "center left", "middle left", "left", "left hand side"),
+    "center_right": ("right side", "center right", "middle right", "right", "right hand side"),
+    "center": ("center", "middle", "center of the board", "middle of the board", "centre"),
+}
+
+# Instruction templates per kind; {block}, {other} are block phrases ("red moon"), {area} an
+# area phrase. Index 0 is the canonical one.
+TEMPLATES: dict[str, tuple[str, ...]] = {
+    "block_to_area": (
+        "push the {block} to the {area}",
+        "move the {block} to the {area}",
+        "slide the {block} to the {area} of the board",
+    ),
+    "block_to_block": (
+        "push the {block} next to the {other}",
+        "move the {block} to the {other}",
+        "put the {block} beside the {other}",
+    ),
+    "separate": (
+        "separate the {block} from the {other}",
+        "pull the {block} away from the {other}",
+        "move the {block} away from the {other}",
+    ),
+    "all_to_areas": (
+        "move all blocks to different areas of the board",
+        "push every block to a different area of the board",
+    ),
+}
+
+
+def render_instruction(goal: BoardGoal, variant: int = 0) -> str:
+    """The instruction text of ``goal``, using template ``variant`` (0: canonical)."""
+    templates = TEMPLATES[goal.kind]
+    template = templates[variant % len(templates)]
+    return template.format(
+        block=goal.block.replace("_", " ") if goal.block else "",
+        other=goal.other.replace("_", " ") if goal.other else "",
+        area=AREA_PHRASES[goal.area][0] if goal.area else "",
+    )
+
+
+# ---- vocabulary -----------------------------------------------------------------------------
+
+COLOURS = ("red", "blue", "green", "yellow")
+
+
+def _words(text: str) -> set[str]:
+    return set(text.split())
+
+
+_OTHER_COLOURS = _words("purple orange pink black white grey gray brown cyan")
+# shape word -> shape; plurals too, for "all the moons" (refused as no task)
+_SHAPES = {
+    w: shape
+    for shape, said in {
+        "moon": "moon moons crescent crescents",
+        "pentagon": "pentagon pentagons",
+        "cube": "cube cubes square squares box",
+        "star": "star stars",
+    }.items()
+    for w in said.split()
+}
+_OTHER_SHAPES = _words("circle triangle hexagon heart ball sphere cylinder")
+_GENERIC = _words("block blocks piece pieces object objects shape shapes one ones")
+_PLURAL = _words("blocks pieces objects shapes ones")
+_SKIP_IN_BLOCK = _words("coloured colored crescent half")  # "red crescent moon", "red half moon"
+
+_VERTICAL = {"top": "top", "upper": "top", "bottom": "bottom", "lower": "bottom"}
+_HORIZONTAL = {"left": "left", "right": "right"}
+_MIDDLE = _words("center centre middle central")
+_AREA_NOUNS = _words("corner side edge area part half end region zone section quadrant spot")
+_FILLER_IN_AREA = _words("hand most far very")  # "left hand side", "top most", "far left"
+_SURFACES = _words("board table workspace surface tabletop")
+_DIRECTIONS = _words(
+    "up down upward upwards downward downwards forward forwards backward backwards north south "
+    "east west"
+)
+_VERBS = _words(
+    "push move slide put place bring pull drag shove nudge get set separate touch hit knock "
+    "disturb bump spread scatter distribute take shift leave keep make position"
+)
+_CLAUSE_NEGATIONS = _words("never avoid avoiding without ignore except excluding")
+_STAY = ("alone", "where it is", "in place", "untouched", "as it is", "as is", "still", "there",
+         "where they are", "be")  # fmt: skip
+_DISTINCT = _words("different distinct separate own unique individual various")
+_AREA_SET_NOUNS = _words(
+    "area areas region regions zone zones place places spot spots location locations part parts "
+    "position positions section sections"
+)
+_CORNERISH = _words("corner corners side sides edge edges quadrant quadrants")
+
+# (words, kind), longest first: a block said right after these words is the reference block.
+_RELATIONS: list[tuple[tuple[str, ...], str]] = sorted(
+    (
+        (tuple(phrase.split()), kind)
+        for kind, phrases in {
+            "separate": "away from|far from|farther from|further from|apart from|from",
+            "stack": "on top of|onto|on",
+            "near": "right next to|next to|close to|closer to|adjacent to|up to|beside|besides|"
+            "near|nearer|by|alongside|against|touching|with|toward|towards|into|to",
+            "relative": "left of|right of|above|below|under|underneath|behind|in front of",
+        }.items()
+        for phrase in phrases.split("|")
+    ),
+    key=lambda r: -len(r[0]),
+)
+_SEPARATE_WORDS = _words("separate apart split distance")
+_TOGETHER_WORDS = _words("together touch touches meet meets join adjacent")
+_NOT_AFTER_RIGHT = _words("now away here there next by beside against into up at on onto in over")
+_DETERMINERS = _words("the a an this that its their your")
+_AREA_PREPOSITIONS = _words("to in into toward towards at on onto inside over")
+
+
+# ---- mentions -------------------------------------------------------------------------------
+
+
+@dataclass
+class _Mention:
+    """A block or area said in the instruction: tokens [start, end), its value or a problem."""
+
+    start: int
+    end: int
+    text: str
+    value: str | None = None  # "red_moon" / "top_left"
+    problem: str | None = None  # why it names no single block / area
+    source: bool = False  # an area after "from": where a block starts
+    plural: bool = False
+
+
+@dataclass
+class _Reading:
+    tokens: list[str]
+    blocks: list[_Mention] = field(default_factory=list)
+    areas: list[_Mention] = field(default_factory=list)
+    negated: list[bool] = field(default_factory=list)
+
+
+def _normalise(text: str) -> list[str]:
+    """Lower-case word tokens, "|" at clause punctuation; "n't" becomes "not"."""
+    t = text.lower().replace("’", "'")
+    t = re.sub(r"\bcan't\b", "can not", t)
+    t = re.sub(r"\bwon't\b", "will not", t)
+    t = re.sub(r"n't\b", " not", t)
+    t = t.replace("-", " ")
+    t = re.sub(r"[,;:.!?()]+", " | ", t)
+    t = re.sub(r"[^a-z| ]+", " ", t)
+    return t.split()
+
+
+def _block_at(tokens: list[str], i: int) -> _Mention | None:
+    """The block mention starting at token i, if one does."""
+    word = tokens[i]
+    if word in COLOURS or word in _OTHER_COLOURS:
+        j = i + 1
+        while j < len(tokens) and tokens[j] in _SKIP_IN_BLOCK:
+            j += 1
+        # "red crescent" (the skip list holds "crescent" for "red crescent moon")
+        if j < len(tokens) and (tokens[j] in _SHAPES or tokens[j] in _OTHER_SHAPES):
+            shape_word = tokens[j]
+        elif j > i + 1 and tokens[j - 1] == "crescent":
+            j, shape_word = j - 1, "crescent"
+        elif j < len(tokens) and tokens[j] in _GENERIC:
+            phrase = " ".join(tokens[i : j + 1])
+            return _Mention(
+                i, j + 1, phrase, problem=f"{phrase!r} gives a colour but no shape",
+                plural=tokens[j] in _PLURAL,
+            )  # fmt: skip
+        else:
+            return None
+        phrase = " ".join(tokens[i : j + 1])
+        if word in _OTHER_COLOURS:
+            return _Mention(i, j + 1, phrase, problem=f"{phrase!r}: no block is {word}")
+        if shape_word in _OTHER_SHAPES:
+            return _Mention(i, j + 1, phrase, problem=f"{phrase!r}: no block is a {shape_word}")
+        plural = shape_word.endswith("s") and shape_word not in ("box",)
+        return _Mention(i, j + 1, phrase, f"{word}_{_SHAPES[shape_word]}", plural=plural)
+    if word in ("crescent", "half") and i + 1 < len(tokens) and tokens[i + 1] in ("moon", "moons"):
+        phrase = f"{word} {tokens[i + 1]}"  # "the crescent moon": a shape, no colour
+        return _Mention(i, i + 2, phrase, problem=f"{phrase!r} gives a shape but no colour")
+    if word in _SHAPES:
+        before = tokens[i - 1] if i > 0 else ""
+        if word in ("square", "box") and (
+            before in _VERTICAL or before in _HORIZONTAL or before in _MIDDLE
+        ):
+            return None  # "the top left square": a place, read as an area
+        return _Mention(
+            i, i + 1, word, problem=f"{word!r} gives a shape but no colour",
+            plural=word.endswith("s"),
+        )  # fmt: skip
+    return None
+
+
+def _area_at(tokens: list[str], i: int) -> _Mention | None:
+    """The area mention starting at token i, if one does (see the module docstring)."""
+    j = i
+    vertical: str | None = None
+    horizontal: str | None = None
+    middle = 0
+    words = 0
+    while j < len(tokens):
+        w = tokens[j]
+        if w in _VERTICAL and vertical is None:
+            vertical = _VERTICAL[w]
+        elif w in _HORIZONTAL and horizontal is None:
+            horizontal = _HORIZONTAL[w]
+        elif w in _MIDDLE and middle < 2:
+            middle += 1
+        elif (w in _FILLER_IN_AREA and words > 0) or (w == "far" and words == 0):
+            pass
+        else:
+            break
+        words += w not in _FILLER_IN_AREA
+        j += 1
+    if words == 0:
+        return None
+    nxt = tokens[j] if j < len(tokens) else ""
+    before = tokens[i - 1] if i > 0 else ""
+    placed = before in _DETERMINERS or before in _AREA_PREPOSITIONS
+    if words == 1 and tokens[j - 1] == "right" and nxt in _NOT_AFTER_RIGHT and not placed:
+        return None  # "right now", "right next to", "right away": no place
+    if nxt in COLOURS or nxt in _GENERIC or (nxt in _SHAPES and nxt not in ("square", "box")):
+        return None  # "the left block": a block said by its place (refused with the blocks)
+    noun = None
+    if nxt in _AREA_NOUNS or nxt in _CORNERISH or nxt in ("square", "box"):
+        noun = nxt
+        j += 1
+    if j < len(tokens) and tokens[j] == "of":
+        k = j + 1
+        if k < len(tokens) and tokens[k] in _DETERMINERS:
+            k += 1
+        if k < len(tokens) and tokens[k] in _SURFACES:
+            j = k + 1  # "… of the board"
+        elif noun is None:
+            return None  # "left of the blue cube", "on top of": relations, read with the blocks
+    text = " ".join(tokens[i:j])
+    if middle and vertical is None and horizontal is None:
+        vertical, horizontal = "center", "center"
+    elif middle and vertical is None:
+        vertical = "center"
+    elif middle and horizontal is None:
+        horizontal = "center"
+    if noun in ("corner", "corners") and (
+        vertical in (None, "center") or horizontal in (None, "center")
+    ):
+        return _Mention(i, j, text, problem=f"{text!r} is no single corner")
+    area = {
+        ("top", None): "top",
+        ("top", "center"): "top",
+        ("bottom", None): "bottom",
+        ("bottom", "center"): "bottom",
+        ("center", "center"): "center",
+        (None, "left"): "center_left",
+        ("center", "left"): "center_left",
+        (None, "right"): "center_right",
+        ("center", "right"): "center_right",
+        ("top", "left"): "top_left",
+        ("top", "right"): "top_right",
+        ("bottom", "left"): "bottom_left",
+        ("bottom", "right"): "bottom_right",
+    }.get((vertical, horizontal))
+    if area is None:
+        return _Mention(i, j, text, problem=f"{text!r} is no area of the board")
+    source = (i > 0 and tokens[i - 1] == "from") or (i > 1 and tokens[i - 2 : i] == ["from", "the"])
+    return _Mention(i, j, text, area, source=source)
+
+
+_CLAUSE_MARKS = _words("| but then while yet so instead")
+
+
+def _clause_ends(tokens: list[str], i: int) -> int:
+    """Where the clause of token i ends: punctuation, "but", "then", …, or "and" / "or" before a
+    verb or a negation (so "pull the red moon and the blue cube apart" stays one clause)."""
+    for j in range(i + 1, len(tokens)):
+        if tokens[j] in _CLAUSE_MARKS:
+            return j
+        nxt = tokens[j + 1] if j + 1 < len(tokens) else ""
+        if tokens[j] in ("and", "or") and (nxt in _VERBS or nxt in _words("do not never please")):
+            return j
+    return len(tokens)
+
+
+def _clause_start(tokens: list[str], i: int) -> int:
+    j = i
+    while j > 0 and tokens[j - 1] not in _CLAUSE_MARKS:
+        j -= 1
+    return j
+
+
+def _negated(tokens: list[str]) -> list[bool]:
+    """Per token: does a negation cover it (see the module docstring)."""
+    neg = [False] * len(tokens)
+    i = 0
+    while i < len(tokens):
+        w, nxt = tokens[i], tokens[i + 1] if i + 1 < len(tokens) else ""
+        start, end = i, i + 1
+        if w in _CLAUSE_NEGATIONS or (w == "not" and nxt in _VERBS | {"to"}):
+            end = _clause_ends(tokens, i)
+        elif w == "not" and nxt in ("be", "get", "been"):  # "the red moon must not be moved"
+            start, end = _clause_start(tokens, i), _clause_ends(tokens, i)
+        elif w in ("leave", "keep"):
+            rest = " ".join(tokens[i + 1 : _clause_ends(tokens, i)])
+            if any(re.search(rf"\b{s}\b", rest) for s in _STAY):
+                end = _clause_ends(tokens, i)
+        elif w == "not":  # "not the red moon", "not the top left": that mention only
+            while end < len(tokens) and tokens[end] != "|":
+                hit = _block_at(tokens, end) or _area_at(tokens, end)
+                if hit is not None:
+                    end = hit.end
+                    break
+                end += 1
+        if end > i + 1 or w == "not":
+            for k in range(start, end):
+                neg[k] = True
+            i = end
+        else:
+            i += 1
+    return neg
+
+
+def _read(text: str) -> _Reading:
+    tokens = _normalise(text)
+    reading = _Reading(tokens, negated=_negated(tokens))
+    i = 0
+    while i < len(tokens):
+        hit = _block_at(tokens, i)
+        if hit is not None:
+            reading.blocks.append(hit)
+            i = hit.end
+            continue
+        area = _area_at(tokens, i)
+        if area is not None:
+            reading.areas.append(area)
+            i = area.end
+            continue
+        i += 1
+    return reading
+
+
+def _relation_before(tokens: list[str], start: int) -> str | None:
+    """The relation said right before a block mention at ``start`` (skipping "the")."""
+    k = start
+    if k > 0 and tokens[k - 1] in _DETERMINERS:
+        k -= 1
+    for words, kind in _RELATIONS:
+        n = len(words)
+        if k >= n and tuple(tokens[k - n : k]) == words:
+            return kind
+    return None
+
+
+# ---- the parser -----------------------------------------------------------------------------
+
+_BLOCK_FORM = "'<red|blue|green|yellow> <moon|pentagon|cube|star>'"
+
+
+def _refuse(text: str, why: str) -> ValueError:
+    return ValueError(f"instruction {text!r} {why}")
+
+
+def _is_all_form(tokens: list[str], negated: list[bool]) -> bool:
+    """ "all/every/each … block(s)", or "the blocks" with a distinctness word."""
+    for i, w in enumerate(tokens):
+        if negated[i]:
+            continue
+        if w in ("all", "every", "each"):
+            window = tokens[i + 1 : i + 5]
+            if any(x in _GENERIC or x in _PLURAL for x in window):
+                return True
+        if w in _PLURAL and (any(d in tokens for d in _DISTINCT) or "no two" in " ".join(tokens)):
+            return True
+    return False
+
+
+def _all_to_areas(text: str, r: _Reading) -> BoardGoal:
+    from vlmpc.envs.board_tasks import BoardGoal
+
+    tokens = r.tokens
+    positive = [b for b in r.blocks if not r.negated[b.start]]
+    excepted = [b for b in r.blocks if r.negated[b.start]]
+    if excepted:
+        names = ", ".join(b.text for b in excepted)
+        raise _refuse(
+            text,
+            f"keeps {names} out of 'every block'; the all-blocks task moves every block "
+            "(name one block to move it alone)",
+        )
+    if positive:
+        raise _refuse(
+            text,
+            f"mixes 'every block' with {positive[0].text!r}; the all-blocks task names no block",
+        )
+    distinct = any(w in _DISTINCT for w in tokens) or "no two" in " ".join(tokens)
+    target_areas = [a for a in r.areas if a.value and not a.source]
+    if distinct and any(w in _AREA_SET_NOUNS for w in tokens):
+        return BoardGoal("all_to_areas")
+    if distinct and any(w in _CORNERISH for w in tokens):
+        noun = next(w for w in tokens if w in _CORNERISH)
+        raise _refuse(
+            text,
+            f"asks for every block in a different {noun.rstrip('s')}; the board's all-blocks "
+            "task is every block in a different area (any of its 9: corners, sides, centre): "
+            "say 'different areas'",
+        )
+    if target_areas:
+        raise _refuse(
+            text,
+            f"puts every block in one area ({target_areas[0].text}); the all-blocks task puts "
+            "every block in a different area",
+        )
+    raise _refuse(
+        text,
+        "says what to do with every block but not where; the all-blocks task is "
+        "'move all blocks to different areas of the board'",
+    )
+
+
+def parse_instruction(text: str) -> BoardGoal:
+    """Parses an instruction into a goal (see the module docstring for what it reads).
+
+    Args:
+        text: the instruction, in any case and punctuation.
+
+    Returns:
+        The goal; ``block`` is the block that moves, ``other`` the one it moves to or from.
+
+    Raises:
+        ValueError: a one-line message saying what was not understood: no block (or a colour /
+            shape alone), a block not on the board, no area or no single area, two goals at
+            once, a relation the board has no task for, or an all-blocks form that is no task.
+    """
+    from vlmpc.envs.board_tasks import BLOCKS_8, BoardGoal
+
+    r = _read(text)
+    tokens, negated = r.tokens, r.negated
+    if _is_all_form(tokens, negated):
+        return _all_to_areas(text, r)
+    positive = [b for b in r.blocks if not negated[b.start]]
+    unclear = [b for b in positive if b.value is None]
+    if unclear:
+        problem = unclear[0].problem
+        if not [b for b in positive if b.value is not None]:
+            raise _refuse(text, f"names no block ({problem}); blocks are {_BLOCK_FORM}")
+        raise _refuse(text, f"does not say which block ({problem}); blocks are {_BLOCK_FORM}")
+    for b in positive:
+        if b.value not in BLOCKS_8:
+            raise _refuse(text, f"names {b.text!r}, not on this board")
+    names = list(dict.fromkeys(b.value for b in positive if b.value is not None))
+    if not names:
+        if any(negated[b.start] for b in r.blocks):
+            said = ", ".join(b.text for b in r.blocks)
+            raise _refuse(text, f"says only what not to do (with {said}); name a block to move")
+        raise _refuse(text, f"names no block; blocks are {_BLOCK_FORM}")
+    if len(names) > 2:
+        raise _refuse(text, f"names {len(names)} blocks; at most 2 expected")
+    pos_words = {w for w, n in zip(tokens, negated, strict=True) if not n}
+    separate_word = bool(pos_words & _SEPARATE_WORDS)
+    relations = {
+        b.value: _relation_before(tokens, b.start)
+        for b in positive
+        if _relation_before(tokens, b.start) is not None
+    }
+    areas = [a for a in r.areas if not negated[a.start] and not a.source]
+    if len(names) == 1:
+        kinds = set(relations.values())
+        if separate_word or "separate" in kinds:
+            raise _refuse(text, "names one block; separating needs exactly two blocks")
+        if len(positive) > 1 and kinds:
+            raise _refuse(text, f"relates the {names[0].replace('_', ' ')} to itself")
+        if kinds & {"near", "relative", "stack"} and not areas:
+            raise _refuse(text, "relates one block to nothing: a second block is missing")
+        unwanted = [a for a in r.areas if negated[a.start]]
+        area = _one_area(text, tokens, areas, unwanted)
+        return BoardGoal("block_to_area", block=names[0], area=area)
+    block, other = names
+    for name, kind in relations.items():
+        if kind in ("near", "separate", "relative", "stack") and name == block:
+            block, other = other, block  # the block after "next to / from" is the reference
+            break
+    kind_of_other = relations.get(other)
+    if kind_of_other == "relative":
+        raise _refuse(
+            text,
+            f"places a block relative to the {other.replace('_', ' ')} (left of / above / "
+            "behind …), which is no task of the board: say 'next to' (touching) instead",
+        )
+    if kind_of_other == "stack":
+        raise _refuse(text, "asks to stack blocks, which is no task of the board")
+    if areas:
+        said = ", ".join(a.text for a in areas)
+        raise _refuse(text, f"names two blocks and area(s) ({said}); one goal at a time, please")
+    if separate_word or kind_of_other == "separate":
+        return BoardGoal("separate", block=block, other=other)
+    if kind_of_other == "near" or pos_words & _TOGETHER_WORDS:
+        return BoardGoal("block_to_block", block=block, other=other)
+    raise _refuse(
+        text,
+        "names two blocks but not how they relate: say 'next to' (touching) or 'away from'",
+    )
+
+
+def _one_area(
+    text: str, tokens: list[str], areas: list[_Mention], negated_areas: list[_Mention]
+) -> str:
+    """The single target area of a block-to-area instruction, or a refusal naming why not."""
+    bad = [a for a in areas if a.value is None]
+    if bad:
+        raise _refuse(text, f"names no area of the board: {bad[0].problem}")
+    values = list(dict.fromkeys(a.value for a in areas if a.value is not None))
+    if len(values) > 1:
+        said = ", ".join(a.text for a in areas)
+        raise _refuse(text, f"names more than one area ({said}); one goal at a time, please")
+    if not values:
+        direction = next((w for w in tokens if w in _DIRECTIONS), None)
+        if direction is not None:
+            raise _refuse(
+                text, f"names a block but no area of the board ({direction!r} is a direction)"
+            )
+        if negated_areas:
+            said = ", ".join(a.text for a in negated_areas)
+            raise _refuse(
+                text, f"names a block but no area of the board (only where not to go: {said})"
+            )
+        raise _refuse(text, "names a block but no area of the board")
+    return values[0]
