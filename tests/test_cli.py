@@ -29,5 +29,5 @@ def test_bad_input_is_a_clear_error_not_a_traceback():
         timeout=120,
     )
     assert proc.returncode == 2
-    assert "unknown task 'push_pink'" in proc.stderr
+    assert "--tasks must be one of the robodesk tasks" in proc.stderr and "push_pink" in proc.stderr
     assert "Traceback" not in proc.stderr

@@ -13,39 +13,32 @@ Presets (``preset(name)``):
   which keeps one RoboDesk step within 3 s (VLM latency not included).
 - ``"vp2"``: the VP² MPPI baseline (REFERENCE.md §1): N = 200, T = 10, γ = 0.05,
   σ = [0.5, 0.5, 0.5, 0.1, 0.1] (RoboDesk's five axes), AR(1) β = 0.5.
-- ``"board"``: the block board (`vlmpc.envs.board`), whose actions are Δ(x, y) in metres within
-  ±0.1: w_m = 0.02 m, σ = 0.005 m, AR(1) β = 0.5, N = 24, T = 3, w_VLM = w_sub = 0.5. The
-  oracle driving the board by its signs alone succeeded 3/3 per task kind at 0.02 m sign steps
-  and 0/3 on three kinds at ±0.1 m (the pusher itself pushes 2.5 cm a step), so μ_VLM must be a
-  2 cm step. σ: with the simulator predictor and the oracle, block_to_area instance 0 took 133
-  planned steps at σ = 0.01 m, 38 at σ = 0.005, 27 at σ = 0.003 (signs alone: 26): a wider σ
-  lets the knowledge cost (effector to the block's centre, away from the other blocks) pull the
-  effector off the pusher's path around the block, and μ_sub carries that pull to the next
-  step; σ = 0.005 solved separate and block_to_block instance 0 in 26 and 15 steps. (w_VLM = 1,
-  w_sub = 0 at σ = 0.01 did as well, 25 steps on both kinds, but leaves eq. 3.) N·T = 72 board
-  steps of ≈ 10 ms for the simulator predictor keep a planning step near a second on 2 cores.
+- World presets: a world registers its own (e.g. the block board's "board", for actions in
+  metres) in `vlmpc.worlds.WorldSpec.planner_presets`, with their evidence.
 """
 
 from __future__ import annotations
 
 import math
+from collections.abc import Mapping
 from dataclasses import dataclass, field, replace
-from typing import Literal
+from typing import Any, Literal
 
 __all__ = [
     "METHODS",
     "PRESETS",
-    "ROBODESK_TRACKER",
     "CostConfig",
     "PlannerConfig",
     "SamplingConfig",
     "TrackerConfig",
+    "apply_overrides",
+    "planner_fields",
     "preset",
 ]
 
 Method = Literal["vlmpc", "vlmpc-rs", "vlmpc-pd", "vlmpc-vs", "vp2-mppi"]
 METHODS: tuple[str, ...] = ("vlmpc", "vlmpc-rs", "vlmpc-pd", "vlmpc-vs", "vp2-mppi")
-PRESETS: tuple[str, ...] = ("paper", "cpu", "vp2", "board")
+PRESETS: tuple[str, ...] = ("paper", "cpu", "vp2")
 
 
 def _check(ok: bool, name: str, accepted: str, value: object) -> None:
@@ -212,19 +205,6 @@ class TrackerConfig:
         )
 
 
-# RoboDesk's tracker: the VP² camera is fixed, so the end effector's image motion per env step is
-# close to linear in (dx, dy, dz). J fitted by `vlmpc bench tracking --action-prior` on 14
-# calibration episodes (seed 1000; per-step residual 1.34 px of 4.54 px motion); on 14 other
-# episodes it cut the end effector's error on predicted videos from 4.9/7.6/8.9/10.5 px to
-# 2.0/2.9/3.4/4.2 px at steps 1-4 (docs/results/planner.md).
-ROBODESK_TRACKER = TrackerConfig(
-    search_radius=3,
-    motion_weight=0.5,
-    action_jacobian=((3.989, -0.135, -0.301), (0.168, -5.194, -1.594)),
-    jacobian_size=64,
-)
-
-
 @dataclass(frozen=True)
 class CostConfig:
     """Hierarchical cost (eqs. 8, 12, 15).
@@ -302,7 +282,8 @@ class PlannerConfig:
 
 
 def preset(name: str) -> PlannerConfig:
-    """A named planner config: "paper", "cpu", "vp2" or "board" (see the module docstring)."""
+    """A named planner config: "paper", "cpu" or "vp2" (see the module docstring); worlds add
+    their own (`vlmpc.worlds.WorldSpec.planner_presets`)."""
     if name == "paper":
         return PlannerConfig(sampling=SamplingConfig(num_samples=200, horizon=10, sigma=(1.0,)))
     if name == "cpu":
@@ -322,10 +303,68 @@ def preset(name: str) -> PlannerConfig:
             ),
             mppi_gamma=0.05,
         )
-    if name == "board":
-        return PlannerConfig(
-            sampling=SamplingConfig(
-                num_samples=24, horizon=3, sigma=(0.005,), w_move=0.02, ar_beta=0.5
+    from vlmpc.worlds import get_world, world_names
+
+    own = {k: v for w in world_names() for k, v in get_world(w).planner_presets.items()}
+    if name in own:
+        return own[name]
+    raise ValueError(f"preset name must be one of {(*PRESETS, *own)}, got {name!r}")
+
+
+def planner_fields(config: object = None, prefix: str = "") -> dict[str, tuple[type, object]]:
+    """Every leaf parameter of `PlannerConfig` by dotted name -> (type hint, default).
+
+    E.g. "sampling.sigma", "cost.repulsion_radius", "tracker.search_radius", "mppi_gamma".
+    """
+    import dataclasses
+    import typing
+
+    config = PlannerConfig() if config is None else config
+    hints = typing.get_type_hints(type(config))
+    out: dict[str, tuple[type, object]] = {}
+    for f in dataclasses.fields(config):  # type: ignore[arg-type]
+        if not prefix and f.name == "method":  # chosen by --method, not overridden
+            continue
+        value = getattr(config, f.name)
+        if dataclasses.is_dataclass(value):
+            out.update(planner_fields(value, f"{prefix}{f.name}."))
+        else:
+            out[f"{prefix}{f.name}"] = (hints[f.name], value)
+    return out
+
+
+def apply_overrides(config: PlannerConfig, overrides: Mapping[str, object]) -> PlannerConfig:
+    """``config`` with dotted overrides applied, each value validated against its field's type.
+
+    Values may be given as their type or as text ("0.3", "0.3,0.3" for a tuple, "none"); a key
+    that names no parameter or a value of the wrong type raises ValueError naming both.
+    """
+    from pydantic import TypeAdapter, ValidationError
+
+    known = planner_fields(config)
+    for key, raw in overrides.items():
+        if key not in known:
+            raise ValueError(
+                f"planner override {key!r} names no planner parameter; known: {', '.join(known)}"
             )
-        )
-    raise ValueError(f"preset name must be one of {PRESETS}, got {name!r}")
+        hint = known[key][0]
+        value = raw
+        if isinstance(raw, str):
+            text = raw.strip()
+            if text.lower() in ("none", "null"):
+                value = None
+            elif "tuple" in str(hint) and not text.startswith(("[", "(")):
+                value = [part.strip() for part in text.split(",") if part.strip()]
+        try:
+            value = TypeAdapter(hint).validate_python(value, strict=False)
+        except ValidationError as err:
+            first = err.errors()[0]["msg"]
+            raise ValueError(f"planner override {key}={raw!r}: {first}") from None
+        config = _replace_path(config, key.split("."), value)
+    return config
+
+
+def _replace_path(obj: Any, path: list[str], value: object) -> Any:
+    if len(path) == 1:
+        return replace(obj, **{path[0]: value})
+    return replace(obj, **{path[0]: _replace_path(getattr(obj, path[0]), path[1:], value)})

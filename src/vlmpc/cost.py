@@ -25,8 +25,7 @@ import torch
 import torch.nn.functional as F
 
 from vlmpc.config import CostConfig
-from vlmpc.tracking import TrackResult
-from vlmpc.types import check_image
+from vlmpc.types import TrackResult, check_image
 
 __all__ = [
     "CostBreakdown",

@@ -44,7 +44,7 @@ from vlmpc.tracking import (
     insert_fixed_box,
     localization_boxes,
 )
-from vlmpc.types import ActionSpace, Box, Observation, PlanResult, Task, check_image
+from vlmpc.types import ActionSpace, Box, Localization, Observation, PlanResult, Task, check_image
 from vlmpc.vlm.base import VLM
 
 __all__ = [
@@ -240,6 +240,7 @@ class VLMPCPlanner:
         boxes: list[Box] | None = None
         names: tuple[str, ...] = ()
         subgoal_fixed = False
+        loc: Localization | None = None
         if w_pixel < 1.0:
             loc = self.vlm.localize(obs, task)
             if loc.fallback:
@@ -316,6 +317,7 @@ class VLMPCPlanner:
             timings=clock.timings,
             notes=notes + [f"VLM fallback {f}" for f in fallbacks],
             done=bool(proposal.done),
+            localization=loc,
             cost_terms={
                 "attraction": breakdown.attraction,
                 "repulsion": breakdown.repulsion,

@@ -21,7 +21,6 @@ opencv-contrib-python-headless) for comparison; it runs one tracker per sample a
 from __future__ import annotations
 
 from collections.abc import Sequence
-from dataclasses import dataclass
 from typing import Protocol, runtime_checkable
 
 import numpy as np
@@ -29,8 +28,7 @@ import torch
 import torch.nn.functional as F
 
 from vlmpc.config import TrackerConfig
-from vlmpc.types import Box, check_image
-from vlmpc.vlm.base import Localization
+from vlmpc.types import Box, Localization, TrackResult, check_image
 
 __all__ = [
     "NCCTracker",
@@ -41,23 +39,6 @@ __all__ = [
     "insert_fixed_box",
     "localization_boxes",
 ]
-
-
-@dataclass
-class TrackResult:
-    """Boxes of K objects in every frame of N predicted videos of T frames.
-
-    Attributes:
-        boxes: (N, T, K, 4) xyxy in pixels of the predicted frames.
-        confidence: (N, T, K) peak NCC (OpenCV: 1 tracked / 0 failed).
-        lost: (N, T, K) bool, True where the box kept its previous position.
-        frame_size: (H, W) of the predicted frames.
-    """
-
-    boxes: np.ndarray
-    confidence: np.ndarray
-    lost: np.ndarray
-    frame_size: tuple[int, int]
 
 
 @runtime_checkable

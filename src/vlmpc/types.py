@@ -15,9 +15,13 @@ import numpy as np
 __all__ = [
     "ActionSpace",
     "Box",
+    "CostWeight",
+    "DirectionProposal",
+    "Localization",
     "Observation",
     "PlanResult",
     "Task",
+    "TrackResult",
     "check_image",
 ]
 
@@ -202,6 +206,80 @@ def check_image(image: Any, name: str = "image") -> np.ndarray:
     return image
 
 
+@dataclass(frozen=True)
+class DirectionProposal:
+    """φ_s reply (eq. 1): a coarse direction per action axis.
+
+    Attributes:
+        signs: {axis name: -1 | 0 | +1} for every translation and rotation axis.
+        gripper: 0 (open) or 1 (closed), or None when the world has no gripper.
+        target: name of the object the robot should interact with next.
+        done: the VLM judges the task complete.
+        fallback: None for a genuine reply, else why a fallback was used.
+        privileged: True when produced from simulator knowledge (the oracle).
+    """
+
+    signs: dict[str, int]
+    gripper: int | None = None
+    target: str = ""
+    done: bool = False
+    fallback: str | None = None
+    privileged: bool = False
+
+
+@dataclass(frozen=True)
+class Localization:
+    """φ_C reply (eq. 10): boxes in pixels of the observation.
+
+    Attributes:
+        end_effector: e_t, or None if not found.
+        subgoal: s_t (the next object to interact with), or None.
+        interference: I_t, every object to avoid (may be empty).
+        subgoal_name / interference_names: what the boxes are.
+        subgoal_fixed: s_t is a place rather than an object: it stays where it is in every
+            predicted frame instead of being tracked.
+    """
+
+    end_effector: Box | None
+    subgoal: Box | None
+    interference: tuple[Box, ...] = ()
+    subgoal_name: str = ""
+    interference_names: tuple[str, ...] = ()
+    fallback: str | None = None
+    privileged: bool = False
+    subgoal_fixed: bool = False
+
+
+@dataclass(frozen=True)
+class CostWeight:
+    """φ_D reply (eq. 14): w_D ∈ {0, 0.5, 1}, the weight of the pixel cost."""
+
+    w_pixel: float
+    fallback: str | None = None
+    privileged: bool = False
+
+    def __post_init__(self) -> None:
+        if self.w_pixel not in (0.0, 0.5, 1.0):
+            raise ValueError(f"w_pixel must be one of 0, 0.5, 1, got {self.w_pixel}")
+
+
+@dataclass
+class TrackResult:
+    """Boxes of K objects in every frame of N predicted videos of T frames.
+
+    Attributes:
+        boxes: (N, T, K, 4) xyxy in pixels of the predicted frames.
+        confidence: (N, T, K) peak NCC (OpenCV: 1 tracked / 0 failed).
+        lost: (N, T, K) bool, True where the box kept its previous position.
+        frame_size: (H, W) of the predicted frames.
+    """
+
+    boxes: np.ndarray
+    confidence: np.ndarray
+    lost: np.ndarray
+    frame_size: tuple[int, int]
+
+
 @dataclass
 class PlanResult:
     """Everything one planning step (Algorithm 1, one iteration) produced.
@@ -227,6 +305,8 @@ class PlanResult:
         done: the VLM's φ_s reply judged the task complete (False when φ_s was not asked).
         cost_terms: per-term cost breakdown, name -> (N,) (e.g. "attraction", "repulsion").
         fallbacks: the VLM replies of this step that were fallbacks, as "question: reason".
+        localization: the φ_C reply of this step (boxes in pixels of O_t), or None when φ_C
+            was not asked.
     """
 
     action: np.ndarray
@@ -247,3 +327,4 @@ class PlanResult:
     done: bool = False
     cost_terms: dict[str, np.ndarray] = field(default_factory=dict)
     fallbacks: list[str] = field(default_factory=list)
+    localization: Localization | None = None

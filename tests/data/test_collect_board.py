@@ -8,9 +8,10 @@ import numpy as np
 import pytest
 
 from vlmpc.cli import main
-from vlmpc.data.collect import BoardRandomPolicy, CollectConfig, collect
+from vlmpc.data.collect import CollectConfig, collect
 from vlmpc.data.episodes import EpisodeStore
 from vlmpc.data.windows import WindowSet, load_episodes
+from vlmpc.envs.board_world import BoardRandomPolicy
 
 pytest.importorskip("mujoco")
 

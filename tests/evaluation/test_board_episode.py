@@ -37,13 +37,13 @@ def test_board_defaults_come_from_the_world() -> None:
 @pytest.mark.parametrize(
     ("kwargs", "message"),
     [
-        ({"task": "open_drawer"}, "board task kind"),
-        ({"goal": "image"}, "goal must be 'language'"),
+        ({"task": "open_drawer"}, "--task must be one of the board tasks"),
+        ({"goal": "image"}, r"--goal must be one of \('language',\)"),
         ({"preset": "cpu"}, "preset"),
         ({"method": "vp2-mppi"}, "without goal images"),
         ({"method": "vlmpc-pd"}, "without goal images"),
         ({"task": "separate", "instruction": "push the red moon to the top"}, "block_to_area"),
-        ({"image_size": 8}, "image_size"),
+        ({"image_size": 8}, "--image-size"),
     ],
 )
 def test_board_config_errors(kwargs: dict[str, Any], message: str) -> None:
@@ -55,7 +55,7 @@ def test_board_dmvfn_refuses_robodesk_weights() -> None:
     from vlmpc.prediction.rollout import SHIPPED_CHECKPOINTS
 
     robodesk = str(SHIPPED_CHECKPOINTS["robodesk"])
-    with pytest.raises(ValueError, match="5 action axes; the board has 2"):
+    with pytest.raises(ValueError, match="5 action axes; board has 2"):
         build_episode(EpisodeConfig(env="board", predictor="dmvfn", checkpoint=robodesk, **TINY))
 
 

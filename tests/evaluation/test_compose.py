@@ -6,16 +6,11 @@ import numpy as np
 import pytest
 import torch
 
-from vlmpc.envs.robodesk import TASKS
 from vlmpc.envs.toy import ToyOracleVLM, ToyPointEnv
-from vlmpc.evaluation.compose import (
-    INSTRUCTIONS,
-    EpisodeConfig,
-    MeteredVLM,
-    RecordingPredictor,
-    build_episode,
-    planner_config,
-)
+from vlmpc.envs.toy_world import INSTRUCTIONS
+from vlmpc.evaluation.compose import EpisodeConfig, build_episode, planner_config
+from vlmpc.evaluation.metering import MeteredVLM, RecordingPredictor
+from vlmpc.worlds import get_world
 from vlmpc.evaluation.record import play
 from vlmpc.planner import MPPIPlanner, VLMPCPlanner
 
@@ -32,8 +27,10 @@ def tiny(**kw: object) -> EpisodeConfig:
     return EpisodeConfig(**fields)  # type: ignore[arg-type]
 
 
-def test_every_robodesk_task_has_an_instruction() -> None:
-    assert set(TASKS) <= set(INSTRUCTIONS)
+def test_every_registered_task_has_an_instruction() -> None:
+    for name in ("robodesk", "board", "toy"):
+        spec = get_world(name)
+        assert set(spec.tasks) <= set(spec.instructions)
 
 
 @pytest.mark.parametrize(
@@ -43,10 +40,13 @@ def test_every_robodesk_task_has_an_instruction() -> None:
         ({"preset": "gpu"}, "preset"),
         ({"goal": "language", "method": "vlmpc-pd"}, "needs --goal image"),
         ({"goal": "language", "method": "vp2-mppi"}, "needs --goal image"),
-        ({"max_steps": 0}, "max_steps"),
-        ({"num_samples": 0}, "num_samples"),
-        ({"instance": -1}, "instance"),
-        ({"task": "open_drawer"}, "task"),
+        ({"max_steps": 0}, "--max-steps"),
+        ({"num_samples": 0}, "--samples"),
+        ({"instance": -1}, "--instance"),
+        ({"task": "open_drawer"}, "--task must be one of the toy tasks reach, avoid"),
+        ({"env": "kitchen"}, "--env must be one of the worlds"),
+        ({"planner": {"sampling.sigmaa": 1}}, "names no planner parameter"),
+        ({"planner": {"sampling.horizon": "x"}}, "sampling.horizon"),
     ],
 )
 def test_config_errors_name_the_field(kwargs: dict[str, object], message: str) -> None:
@@ -69,11 +69,15 @@ def test_recording_predictor_keeps_the_last_rollout() -> None:
     env.reset(seed=1)
     from vlmpc.envs.toy import ToyPredictor
 
-    rec = RecordingPredictor(ToyPredictor(env))
+    rec = RecordingPredictor(ToyPredictor(env), keep=True)
     context = np.zeros((2, 32, 32, 3), np.uint8)
     out = rec.rollout(context, np.zeros((2, 2)), np.zeros((3, 2, 2)))
     assert rec.calls == 1 and rec.last_videos is not None
     assert torch.equal(rec.last_videos, out) and tuple(out.shape) == (3, 2, 3, 32, 32)
+    # without a figure to draw, nothing is kept (no copy off the predictor's device)
+    lean = RecordingPredictor(ToyPredictor(env))
+    lean.rollout(context, np.zeros((2, 2)), np.zeros((3, 2, 2)))
+    assert lean.calls == 1 and lean.last_videos is None
 
 
 def test_metered_vlm_counts_and_holds_the_limiter() -> None:
@@ -91,11 +95,10 @@ def test_metered_vlm_counts_and_holds_the_limiter() -> None:
     task = env.goal_task()
     vlm = MeteredVLM(ToyOracleVLM(), limiter=Guard)
     vlm.propose_direction(obs, task, env.action_space)
-    loc = vlm.localize(obs, task)
+    vlm.localize(obs, task)
     vlm.choose_weight(obs, task)
     assert vlm.calls == 3 and vlm.snapshot()[0] == 3
     assert set(vlm.questions) == {"direction", "localize", "weight"}
-    assert vlm.last_localization is loc
     assert held == [1, -1] * 3
 
 
@@ -130,3 +133,19 @@ def test_toy_episode_can_succeed() -> None:
     assert summary["success"] and summary["stop_reason"] == "success"
     assert summary["first_success_step"] == summary["planned_steps"]
     assert summary["time_to_success_s"] is not None
+
+
+def test_plan_result_carries_the_localization_the_video_draws() -> None:
+    summary = play(build_episode(tiny(max_steps=2)))
+    plan = summary["records"][1]["plan"]
+    assert plan["box_names"][0] == "end_effector"
+
+
+def test_planner_overrides_reach_the_planner_and_the_record() -> None:
+    ep = build_episode(tiny(planner={"sampling.sigma": "0.2", "cost.repulsion_radius": 0.3}))
+    config = ep.planner.config  # type: ignore[attr-defined]
+    assert config.sampling.sigma == (0.2,) and config.cost.repulsion_radius == 0.3
+    assert ep.description["planner_overrides"] == {
+        "sampling.sigma": [0.2],
+        "cost.repulsion_radius": 0.3,
+    }

@@ -188,9 +188,11 @@ def test_report_warns_when_episodes_ran_on_different_versions(run_dir: Path) -> 
 def test_report_of_an_older_run_says_versions_were_not_recorded(run_dir: Path) -> None:
     import json
 
+    meta = json.loads((run_dir / "run.json").read_text())
+    meta.pop("versions", None)  # runs before the versions were recorded
+    (run_dir / "run.json").write_text(json.dumps(meta))
     md = write_report(run_dir)["markdown"].read_text()
     assert "- **Versions**: not recorded" in md
-    meta = json.loads((run_dir / "run.json").read_text())
     meta["versions"] = V1
     (run_dir / "run.json").write_text(json.dumps(meta))
     md = write_report(run_dir)["markdown"].read_text()

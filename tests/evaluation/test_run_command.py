@@ -74,7 +74,7 @@ def test_run_robodesk_simulator_tiny(tmp_path: Path, goals_dir: Path) -> None:
 
 
 def test_robodesk_episodes_track_with_the_calibrated_action_prior(goals_dir: Path) -> None:
-    from vlmpc.config import ROBODESK_TRACKER
+    from vlmpc.envs.robodesk_world import TRACKER as ROBODESK_TRACKER
     from vlmpc.evaluation.compose import EpisodeConfig, build_episode
 
     ep = build_episode(

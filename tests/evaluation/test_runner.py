@@ -46,11 +46,11 @@ def test_plan_jobs_grid_and_paths(tmp_path: Path) -> None:
 def test_config_errors() -> None:
     with pytest.raises(ValueError, match="tasks"):
         EvalConfig(suite="toy", tasks=("open_drawer",))
-    with pytest.raises(ValueError, match="methods"):
+    with pytest.raises(ValueError, match="--method"):
         EvalConfig(**TOY, methods=("nope",))
     with pytest.raises(ValueError, match="workers"):
         EvalConfig(**TOY, workers=0)
-    with pytest.raises(ValueError, match="goal='image'"):
+    with pytest.raises(ValueError, match="needs --goal image"):
         EvalConfig(**TOY, goal="language", methods=("vlmpc", "vp2-mppi"))
 
 

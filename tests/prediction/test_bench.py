@@ -104,7 +104,7 @@ def test_command_writes_json(tmp_path) -> None:
     assert train["clips_from"] == "training" and train["clips"] == data["quality"]["clips"]
     args.clips_from = "held-out"
     args.effector_boxes = "segmentation"
-    with pytest.raises(ValueError, match="effector boxes need a store of world"):
+    with pytest.raises(ValueError, match="effector boxes need a world that can restore its states"):
         bench_predictor.run(args)
 
 

@@ -7,6 +7,7 @@ import json
 import pytest
 from vlm_helpers import ROBODESK_SPACE, ChatServer, Reply, goal_task, make_obs
 
+from vlmpc.envs.robodesk_world import AXIS_HINTS as ROBODESK_AXIS_HINTS
 from vlmpc.types import Box
 from vlmpc.vlm import FallbackVLM, TwoStageVLM, make_vlm
 from vlmpc.vlm import prompts as P
@@ -43,7 +44,7 @@ def test_specs_build_configured_backends(monkeypatch: pytest.MonkeyPatch) -> Non
     cfg = d.inner.config
     assert cfg.base_url and "dashscope" in cfg.base_url and cfg.box_format == "norm1000"
     assert cfg.timeout_s == 4.0 and cfg.structured == "json_object"
-    assert cfg.axis_hints == P.ROBODESK_AXIS_HINTS
+    assert cfg.axis_hints == ROBODESK_AXIS_HINTS
     v = make_vlm("vllm:Qwen/Qwen2.5-VL-7B-Instruct@http://10.0.0.2:8000/v1")
     assert isinstance(v, FallbackVLM) and isinstance(v.inner, OpenAICompatVLM)
     assert (
@@ -73,7 +74,7 @@ def test_prompts_state_axes_schema_and_version() -> None:
     p = P.render(
         "direction",
         schema,
-        axes=P.axes_text(ROBODESK_SPACE, P.ROBODESK_AXIS_HINTS),
+        axes=P.axes_text(ROBODESK_SPACE, ROBODESK_AXIS_HINTS),
         gripper_note="",
         **P.task_fields(goal_task()),
     )

@@ -8,9 +8,11 @@ import numpy as np
 import pytest
 from vlm_helpers import ROBODESK_SPACE
 
+from vlmpc.envs.board_world import ORACLE as BOARD
+from vlmpc.envs.robodesk_world import ORACLE as ROBODESK
 from vlmpc.types import ActionSpace, Box, Observation, Task
 from vlmpc.vlm import OracleError, OracleVLM, make_vlm
-from vlmpc.vlm.knowledge import BOARD, KNOWLEDGE, ROBODESK, Guide, Subgoal, TaskKnowledge, Waypoint
+from vlmpc.vlm.knowledge import Guide, Subgoal, TaskKnowledge, Waypoint
 
 POSITIONS = {
     "red_button": np.array([-0.45, 0.625, 0.76]),
@@ -24,6 +26,14 @@ BOXES = {
     "flat_block": Box(50, 40, 60, 46),
 }
 BOARD_SPACE = ActionSpace(names=("dx", "dy"), low=(-0.1, -0.1), high=(0.1, 0.1), translation=(0, 1))
+
+# The worlds' own tables, as the composition root hands them to the oracle.
+KNOWLEDGE = {"robodesk": ROBODESK, "board": BOARD}
+
+
+def oracle_vlm(**kwargs: Any) -> OracleVLM:
+    kwargs.setdefault("knowledge", KNOWLEDGE)
+    return OracleVLM(**kwargs)
 
 
 def desk_obs(ee: Any, nxt: Any, task: str = "push_red", step: int = 1, **priv: Any) -> Observation:
@@ -52,7 +62,7 @@ GOAL = Task("push_red", goal_image=np.zeros((64, 64, 3), np.uint8))
 
 
 def test_guide_signs_head_for_the_published_waypoint_with_a_dead_zone() -> None:
-    vlm = OracleVLM(world="robodesk")
+    vlm = oracle_vlm(world="robodesk")
     dz = ROBODESK["push_red"].dead_zone_m
     zone = np.broadcast_to(np.asarray(dz, dtype=float), (3,))
     ee = np.array([0.0, 0.5, 1.0])
@@ -67,16 +77,16 @@ def test_guide_signs_head_for_the_published_waypoint_with_a_dead_zone() -> None:
     d = vlm.propose_direction(desk_obs(ee, ee + 0.3, success=True), LANG, ROBODESK_SPACE)
     assert d.done and set(d.signs.values()) == {0}
     # an explicit dead zone overrides the table's
-    d = OracleVLM(dead_zone_m=0.0).propose_direction(desk_obs(ee, inside), LANG, ROBODESK_SPACE)
+    d = oracle_vlm(dead_zone_m=0.0).propose_direction(desk_obs(ee, inside), LANG, ROBODESK_SPACE)
     assert d.signs["dx"] == 1 and d.signs["dy"] == -1
 
 
 def test_guide_localize_boxes_the_published_object_and_interference() -> None:
-    loc = OracleVLM().localize(desk_obs([0, 0.5, 1], [0, 0.5, 1]), LANG)
+    loc = oracle_vlm().localize(desk_obs([0, 0.5, 1], [0, 0.5, 1]), LANG)
     assert loc.end_effector == BOXES["end_effector"] and loc.subgoal == BOXES["red_button"]
     assert loc.subgoal_name == "red_button" and loc.privileged
     assert loc.interference_names == ("flat_block", "ball")  # the upright block is occluded
-    off = OracleVLM().localize(
+    off = oracle_vlm().localize(
         desk_obs(
             [0, 0.5, 1], [0, 0.5, 1], task="flat_block_off_table", subgoal_object="flat_block"
         ),
@@ -97,7 +107,7 @@ def test_guide_localize_a_place_subgoal_is_fixed() -> None:
         boxes={**BOXES, "subgoal_next": place},
         interference=("upright_block", "ball"),
     )
-    loc = OracleVLM().localize(obs, LANG)
+    loc = oracle_vlm().localize(obs, LANG)
     assert loc.subgoal == place and loc.subgoal_name == "subgoal_next" and loc.subgoal_fixed
     assert loc.interference_names == ("ball",)
 
@@ -124,7 +134,7 @@ def test_board_guide_reads_its_block_and_leaves_it_out_of_interference() -> None
         },
     )
     task = Task("block_to_area", instruction="push the red moon to the top")
-    vlm = OracleVLM(world="board")
+    vlm = oracle_vlm(world="board")
     d = vlm.propose_direction(obs, task, BOARD_SPACE)
     assert d.signs == {"dx": 0, "dy": -1} and d.gripper is None and d.target == "red_moon"
     loc = vlm.localize(obs, task)
@@ -133,7 +143,7 @@ def test_board_guide_reads_its_block_and_leaves_it_out_of_interference() -> None
 
 
 def test_weight_follows_the_number_of_stages() -> None:
-    vlm = OracleVLM()
+    vlm = oracle_vlm()
     obs = desk_obs([0, 0.5, 1], [0, 0.5, 1])
     assert vlm.choose_weight(obs, GOAL).w_pixel == 1.0
     slide = desk_obs([0, 0.5, 1], [0, 0.5, 1], task="open_slide")
@@ -163,7 +173,7 @@ def test_missing_guide_anchor_is_a_clear_error() -> None:
     obs = desk_obs([0, 0.5, 1], [0, 0.5, 1])
     del obs.privileged["positions"]["subgoal_next"]
     with pytest.raises(OracleError, match="subgoal_next"):
-        OracleVLM().propose_direction(obs, LANG, ROBODESK_SPACE)
+        oracle_vlm().propose_direction(obs, LANG, ROBODESK_SPACE)
 
 
 # ---- hand-written tables (TaskKnowledge) --------------------------------------------------
@@ -208,7 +218,7 @@ def table_obs(ee: Any, task: str = "push_red", step: int = 3, **pos: np.ndarray)
 
 
 def test_table_goes_above_then_presses_then_done() -> None:
-    vlm = OracleVLM(world="robodesk", knowledge=TABLE)
+    vlm = oracle_vlm(world="robodesk", knowledge=TABLE)
     d = vlm.propose_direction(table_obs([-0.29, 0.52, 1.05], step=0), LANG, ROBODESK_SPACE)
     assert d.signs == {"dx": -1, "dy": 1, "dz": -1, "wrist": 0}
     assert d.gripper == 1 and d.target == "red_button" and not d.done
@@ -228,7 +238,7 @@ def test_table_goes_above_then_presses_then_done() -> None:
 
 
 def test_table_frozen_waypoint_pulls_a_fixed_distance() -> None:
-    vlm = OracleVLM(knowledge=TABLE)
+    vlm = oracle_vlm(knowledge=TABLE)
     task = Task("open_drawer", instruction="open the drawer")
     hook = POSITIONS["drawer_handle"]
     d = vlm.propose_direction(table_obs(hook, task="open_drawer"), task, ROBODESK_SPACE)
@@ -244,17 +254,17 @@ def test_table_frozen_waypoint_pulls_a_fixed_distance() -> None:
 def test_unknown_world_or_task_is_a_clear_error() -> None:
     plain = Observation(image=np.zeros((8, 8, 3), np.uint8))
     with pytest.raises(OracleError, match="privileged"):
-        OracleVLM().propose_direction(plain, LANG, ROBODESK_SPACE)
+        oracle_vlm().propose_direction(plain, LANG, ROBODESK_SPACE)
     with pytest.raises(OracleError, match="lift_ball"):
-        OracleVLM().localize(table_obs([0, 0, 0], task="lift_ball"), LANG)
+        oracle_vlm().localize(table_obs([0, 0, 0], task="lift_ball"), LANG)
     with pytest.raises(OracleError, match="mars"):
-        OracleVLM(world="mars")
+        oracle_vlm(world="mars")
     with pytest.raises(OracleError, match="board"):
-        OracleVLM(world="robodesk").choose_weight(
+        oracle_vlm(world="robodesk").choose_weight(
             Observation(image=np.zeros((8, 8, 3), np.uint8), privileged={"world": "board"}), LANG
         )
     with pytest.raises(ValueError, match="dead_zone_m"):
-        OracleVLM(dead_zone_m=-1.0)
+        oracle_vlm(dead_zone_m=-1.0)
 
 
 def test_oracle_is_the_default_spec() -> None:

@@ -8,7 +8,7 @@ import pytest
 from vlmpc.config import preset
 from vlmpc.sampling import vlm_mean
 from vlmpc.types import Task
-from vlmpc.vlm.oracle import OracleVLM
+from vlmpc.vlm import make_vlm
 
 pytest.importorskip("mujoco")
 
@@ -24,7 +24,7 @@ def test_signs_press_the_green_button() -> None:
     space = env.action_space
     wins = []
     for seed in (0, 2):
-        vlm = OracleVLM("robodesk")
+        vlm = make_vlm("oracle", world="robodesk")
         obs = env.reset(seed=seed)
         out = env.step(np.zeros(5))  # the VP² episode: a zero step, then 14 planned steps
         ok, obs = out.success, out.observation
@@ -45,7 +45,7 @@ def test_signs_push_a_board_block_to_its_area() -> None:
     env.render_enabled = False
     obs = env.reset(seed=0)
     task = env.current_task()
-    vlm = OracleVLM("board")
+    vlm = make_vlm("oracle", world="board")
     loc = vlm.localize(obs, task)
     block = obs.privileged["subgoal_block"]
     assert loc.subgoal == obs.privileged["boxes"][block] and loc.subgoal_name == block

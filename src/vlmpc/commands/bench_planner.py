@@ -21,13 +21,16 @@ STAGES = ("vlm", "sampling", "prediction", "tracking", "cost")
 
 
 def add_arguments(p: argparse.ArgumentParser) -> None:
-    from vlmpc.commands.run import METHODS, add_episode_arguments
+    from vlmpc.commands.run import add_episode_arguments
+    from vlmpc.config import METHODS
 
     p.description = __doc__
     p.formatter_class = argparse.RawDescriptionHelpFormatter
     add_episode_arguments(p, single=False)
     p.add_argument(
-        "--task", default="open_drawer", help="task (default open_drawer: every stage runs)"
+        "--task",
+        default="flat_block_off_table",
+        help="task (default flat_block_off_table: a multi-stage task, every stage runs)",
     )
     p.add_argument("--instance", type=int, default=0, help="goal instance j (default 0)")
     p.add_argument("--method", default="vlmpc", choices=METHODS)

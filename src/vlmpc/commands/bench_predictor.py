@@ -136,7 +136,7 @@ def run(args: argparse.Namespace) -> int:
     import numpy as np
     import torch
 
-    from vlmpc.data.effector import WORLDS, effector_boxes, effector_coverage
+    from vlmpc.data.effector import effector_boxes, effector_coverage, supports_effector
     from vlmpc.data.episodes import EpisodeStore
     from vlmpc.data.windows import WindowSet, load_episodes
     from vlmpc.prediction.bench import quality_report, speed_report
@@ -174,13 +174,13 @@ def run(args: argparse.Namespace) -> int:
         size = int(val_eps[0].frames.shape[1])
         source = args.effector_boxes
         if source == "auto":
-            source = "segmentation" if world in WORLDS else "none"
+            source = "segmentation" if supports_effector(world) else "none"
         if source != "none":
             boxes = effector_boxes([e.states for e in val_eps], str(world), size, source)
         if args.error_parts:
-            if world not in WORLDS or boxes is None:
+            if not supports_effector(world) or boxes is None:
                 raise ValueError(
-                    f"--error-parts needs effector boxes and a store of world {WORLDS}; "
+                    "--error-parts needs effector boxes and a world that can restore states; "
                     f"this one is {world!r} with --effector-boxes {args.effector_boxes}"
                 )
             coverage = effector_coverage([e.states for e in val_eps], str(world), size)

@@ -1,7 +1,7 @@
-"""`vlmpc collect`: record RoboDesk or block-board episodes for predictor training (resumable).
+"""`vlmpc collect`: record episodes of any registered world for predictor training (resumable).
 
-The same `vlmpc.data.episodes` store either way; the board's episodes mix a noisy scripted pusher
-and time-correlated random exploration (`vlmpc.data.collect`), actions Δ(x, y) in metres.
+The same `vlmpc.data.episodes` store for every world; each world's policies mix its noisy
+scripted solver and time-correlated random exploration (`vlmpc.data.collect`).
 Examples::
 
     vlmpc collect --out data/robodesk --episodes 600 --workers 2
@@ -16,14 +16,14 @@ import time
 
 
 def add_arguments(p: argparse.ArgumentParser) -> None:
-    p.add_argument("--env", default="robodesk", choices=("robodesk", "board"), help="world")
+    p.add_argument("--env", default="robodesk", help="world (default robodesk)")
     p.add_argument("--out", required=True, help="episode store directory")
     p.add_argument("--episodes", type=int, default=400, help="total episodes (default 400)")
     p.add_argument("--length", type=int, default=20, help="actions per episode (default 20)")
     p.add_argument("--scripted-fraction", type=float, default=0.6)
     p.add_argument("--seed", type=int, default=0)
     p.add_argument("--workers", type=int, default=1)
-    p.add_argument("--quality", default="fast", help="RoboDesk render quality (default fast)")
+    p.add_argument("--quality", default="fast", help="render quality (default fast)")
     p.add_argument("--image-size", type=int, default=64, help="frame side in pixels (default 64)")
 
 

@@ -7,14 +7,16 @@ atomically when the episode ends; rerunning the same command skips finished epis
 Examples::
 
     vlmpc eval --suite robodesk --tasks all --instances 30 --seeds 1 --method vlmpc --out runs/eval
-    vlmpc eval --tasks push_red,open_drawer --method vlmpc,vlmpc-rs,vp2-mppi --workers 2
+    vlmpc eval --tasks push_red,push_blue --method vlmpc,vlmpc-rs,vp2-mppi --workers 2
     vlmpc eval --predictor simulator --vlm openai:gpt-4o --vlm-concurrency 2 --out runs/gpt4o
     vlmpc eval --ray-address auto --out /shared/runs/big       # needs: pip install 'vlmpc[ray]'
     vlmpc eval --suite toy --tasks all --instances 3 --samples 8 --horizon 3 --out runs/toy
     vlmpc eval --suite board --tasks all --instances 50 --predictor simulator --out runs/board
 
-Suite "board" (the block board, language instructions only) takes preset "board", goal language
-and 200 env steps unless told otherwise; vp2-mppi and vlmpc-pd need a goal image and are refused.
+A suite is a registered world and takes its defaults (goal kind, preset, episode length): the
+block board, for instance, runs language instructions only, so vp2-mppi and vlmpc-pd (which need
+a goal image) are refused there. The options shared with `vlmpc run` (`RunOptions`, including
+``--config FILE`` and ``--planner.<dotted>``) have the same names and defaults in both.
 """
 
 from __future__ import annotations
@@ -22,11 +24,18 @@ from __future__ import annotations
 import argparse
 from typing import Any
 
-from vlmpc.commands.run import METHODS, PRESETS, WORLDS
+from vlmpc.commands.options import (
+    add_config_flag,
+    add_dataclass_flags,
+    add_planner_flags,
+    collect_options,
+)
+from vlmpc.config import METHODS
+from vlmpc.evaluation.options import RunOptions
 
 
 def add_arguments(p: argparse.ArgumentParser) -> None:
-    p.add_argument("--suite", default="robodesk", choices=WORLDS)
+    p.add_argument("--suite", default="robodesk", help="the world (default robodesk)")
     p.add_argument("--tasks", default="all", help="'all' or comma-separated task names")
     p.add_argument("--instances", type=int, default=30, help="instances per task (VP²: 30)")
     p.add_argument(
@@ -35,28 +44,9 @@ def add_arguments(p: argparse.ArgumentParser) -> None:
     p.add_argument(
         "--method", default="vlmpc", help=f"comma-separated, or 'all': {', '.join(METHODS)}"
     )
-    p.add_argument(
-        "--goal", default=None, choices=("image", "language"), help="default image; board: language"
-    )
-    p.add_argument("--vlm", default="oracle", help="VLM spec: oracle | openai:MODEL | replay:DIR")
-    p.add_argument("--predictor", default="dmvfn", choices=("dmvfn", "simulator"))
-    p.add_argument(
-        "--checkpoint", default=None, help="DMVFN-Act checkpoint dir (default: packaged)"
-    )
-    p.add_argument("--preset", default=None, choices=PRESETS, help="default cpu; board: board")
-    p.add_argument("--samples", type=int, default=None, help="override the preset's N")
-    p.add_argument("--horizon", type=int, default=None, help="override the preset's T")
-    p.add_argument("--quality", default="fast", help="RoboDesk render quality (default fast)")
-    p.add_argument("--goals", default="goals/robodesk", help="goal instances dir")
-    p.add_argument(
-        "--max-steps",
-        type=int,
-        default=None,
-        help="env steps incl. the zero step (default 15; board: 200)",
-    )
-    p.add_argument(
-        "--image-size", type=int, default=None, help="board: observation side (default 96)"
-    )
+    add_config_flag(p)
+    add_dataclass_flags(p, RunOptions)
+    add_planner_flags(p)
     p.add_argument("--workers", type=int, default=1, help="local worker processes (default 1)")
     p.add_argument("--threads", type=int, default=1, help="torch threads per worker (default 1)")
     p.add_argument("--ray-address", default=None, help="Ray cluster address, or 'local'")
@@ -77,7 +67,7 @@ def _seeds(text: str) -> tuple[int, ...]:
 
 
 def eval_config(args: argparse.Namespace) -> Any:
-    """The `EvalConfig` the parsed options describe."""
+    """The `EvalConfig` the parsed options (and ``--config``) describe."""
     from vlmpc.evaluation.runner import EvalConfig, suite_tasks
 
     if args.tasks == "all":
@@ -90,26 +80,16 @@ def eval_config(args: argparse.Namespace) -> Any:
         else tuple(m.strip() for m in args.method.split(",") if m.strip())
     )
     return EvalConfig(
+        **collect_options(args, RunOptions),
         suite=args.suite,
         tasks=tuple(tasks),
         instances=args.instances,
         seeds=_seeds(args.seeds),
         methods=methods,
-        goal=args.goal,
-        vlm=args.vlm,
-        predictor=args.predictor,
-        checkpoint=args.checkpoint,
-        preset=args.preset,
-        num_samples=args.samples,
-        horizon=args.horizon,
-        quality=args.quality,
-        goals_dir=args.goals,
-        max_steps=args.max_steps,
         workers=args.workers,
         ray_address=args.ray_address,
         vlm_concurrency=args.vlm_concurrency,
         threads=args.threads,
-        image_size=args.image_size,
     )
 
 
@@ -119,7 +99,10 @@ def run(args: argparse.Namespace) -> int:
 
     from vlmpc.evaluation.runner import Job, run_eval
 
+    from vlmpc.atomic import check_writable_dir
+
     config = eval_config(args)
+    check_writable_dir(args.out, "--out")
     command = ["vlmpc", *sys.argv[1:]] if sys.argv[0].endswith("vlmpc") else list(sys.argv)
 
     def on_done(job: Job, summary: dict[str, Any]) -> None:

@@ -1,10 +1,14 @@
-"""`vlmpc goals`: generate or verify VP² task instances for RoboDesk.
+"""`vlmpc goals`: generate or verify a world's task instances (start state, goal image, goal state).
 
+Every instance comes from a noisy scripted demonstration that succeeds: its start state, its
+final frame as the goal image and its final state as the goal state (the VP² protocol). Worlds
+that have goal files register how to make them (`vlmpc.worlds.WorldSpec.goal_tools`).
 Examples::
 
     vlmpc goals --out goals/robodesk                        # 7 tasks × 30 instances
     vlmpc goals --out /tmp/g --tasks push_red --count 5
-    vlmpc goals --out goals/robodesk --verify
+    vlmpc goals --verify                                    # re-check goals/robodesk
+    vlmpc goals --env ur5_table --verify
 """
 
 from __future__ import annotations
@@ -13,9 +17,8 @@ import argparse
 
 
 def add_arguments(p: argparse.ArgumentParser) -> None:
-    p.add_argument(
-        "--out", default="goals/robodesk", help="goal directory (default goals/robodesk)"
-    )
+    p.add_argument("--env", default=None, help="world (default robodesk)")
+    p.add_argument("--out", default=None, help="goal directory (default: the world's goals dir)")
     p.add_argument("--tasks", default="all", help="comma-separated task names or 'all'")
     p.add_argument("--count", type=int, default=30, help="instances per task (default 30)")
     p.add_argument("--seed", type=int, default=0)
@@ -23,8 +26,8 @@ def add_arguments(p: argparse.ArgumentParser) -> None:
     p.add_argument(
         "--demo-steps",
         type=int,
-        default=15,
-        help="demonstration step limit (VP²: 15; longer ones may not fit the VP² episode)",
+        default=None,
+        help="demonstration step limit (default: the world's; VP²: 15)",
     )
     p.add_argument("--max-tries", type=int, default=400, help="seeds tried per task (default 400)")
     p.add_argument("--verify", action="store_true", help="re-check every goal state")
@@ -33,39 +36,43 @@ def add_arguments(p: argparse.ArgumentParser) -> None:
 def run(args: argparse.Namespace) -> int:
     from rich.progress import Progress
 
-    from vlmpc.envs.robodesk import TASKS
-    from vlmpc.envs.robodesk_goals import generate_goals, load_goals, save_goals, verify_goals
+    from vlmpc.worlds import DEFAULT_WORLD, get_world
 
-    tasks = list(TASKS) if args.tasks == "all" else args.tasks.split(",")
+    spec = get_world(args.env or DEFAULT_WORLD, "--env")
+    tools = spec.goal_tools
+    if tools is None:
+        raise ValueError(f"the {spec.name} world has no goal files (its instances are seeds)")
+    out = args.out or spec.goals_dir
+    tasks = list(spec.tasks) if args.tasks == "all" else args.tasks.split(",")
     for t in tasks:
-        if t not in TASKS:
-            raise ValueError(f"unknown task {t!r} in --tasks; choose from {', '.join(TASKS)}")
+        spec.check_task(t, "--tasks")
     if args.verify:
         failed = 0
         for t in tasks:
-            goals = load_goals(args.out, t)
-            bad = verify_goals(goals)
+            goals = tools.load(out, t)
+            bad = tools.verify(goals)
             failed += len(bad)
             print(
                 f"{t}: {len(goals) - len(bad)}/{len(goals)} goal states pass"
                 + (f" (failing: {bad})" if bad else "")
             )
         return 1 if failed else 0
+    demo_steps = args.demo_steps or tools.demo_steps
     with Progress() as bar:
         for t in tasks:
             job = bar.add_task(t, total=args.count)
-            goals, failures = generate_goals(
+            goals, failures = tools.generate(
                 t,
                 args.count,
                 args.seed,
                 args.noise,
                 max_tries=args.max_tries,
                 on_instance=lambda j=job: bar.advance(j),
-                demo_steps=args.demo_steps,
+                demo_steps=demo_steps,
             )
-            path = save_goals(args.out, goals)
+            path = tools.save(out, goals)
             bar.console.print(
                 f"{t}: {len(goals)} instances ({failures} seeds failed, demo <= "
-                f"{args.demo_steps} steps, mean {goals.solve_steps.mean():.1f}) -> {path}"
+                f"{demo_steps} steps, mean {goals.solve_steps.mean():.1f}) -> {path}"
             )
     return 0

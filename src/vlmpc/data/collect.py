@@ -1,24 +1,10 @@
-"""Training-data collection on RoboDesk or the block board with a mix of policies.
+"""Training-data collection in any registered world with a mix of policies.
 
-Episode ``i`` of a collection is fully determined by ``(seed, i)``: its task, policy, start state
-and noise. Collection is resumable: finished episodes are files (written atomically), and a rerun
-skips every index whose file exists. Workers take the indices ``i ≡ w (mod workers)``.
-
-Policies (RoboDesk, ``world="robodesk"``):
-    scripted_noisy: the task's scripted solver with Gaussian action noise (std 0.1–0.4); it
-        reaches and manipulates objects, and keeps moving after success.
-    random_ar1: time-correlated random exploration a_t = β·a_{t-1} + sqrt(1-β²)·ε, ε ~ N(0, σ²),
-        with a pull back toward the reachable workspace so the arm stays over the desk.
-
-Policies (the block board, ``world="board"``; a task kind of `vlmpc.envs.board_tasks` per
-episode, actions Δ(x, y) in metres within ±0.1):
-    scripted_noisy: `vlmpc.envs.board_solvers.PushSolver` with Gaussian action noise of std
-        0.1–0.4 × 0.1 m; it walks to a block and pushes it toward its sub-goal. Once the task is
-        done the random walker below takes over: a solver at rest would record frozen frames
-        (measured in a first 60-episode store: 65–83 % of the steps of scripted ``separate``
-        episodes were still, so copy-last scored 61 dB on held-out windows).
-    random_ar1: the same AR(1) exploration with σ ∈ [0.03, 0.08] m, pulled back toward the board
-        when the effector comes within 5 cm of its edge (the env clips it to the board).
+Episode ``i`` of a collection is fully determined by ``(seed, i)``: its task (uniform over the
+world's tasks), its policy (the world's scripted one with probability ``scripted_fraction``, else
+its random explorer: `vlmpc.worlds.WorldSpec.collect_policy`), its start state and its noise.
+Collection is resumable: finished episodes are files (written atomically), and a rerun skips every
+index whose file exists. Workers take the indices ``i ≡ w (mod workers)``.
 """
 
 from __future__ import annotations
@@ -35,12 +21,8 @@ from typing import Any
 import numpy as np
 
 from vlmpc.data.episodes import Episode, EpisodeStore
-from vlmpc.types import Observation
-
-WORKSPACE_LOW = np.array([-0.55, 0.35, 0.70])
-WORKSPACE_HIGH = np.array([0.55, 0.95, 1.20])
-WORLDS = ("robodesk", "board")
-BOARD_EDGE_MARGIN = 0.05  # metres: the board's random walker turns back this far from the rim
+from vlmpc.types import ActionSpace, Observation
+from vlmpc.worlds import get_world
 
 
 @dataclass(frozen=True)
@@ -49,7 +31,7 @@ class CollectConfig:
 
     Attributes:
         episodes: total number of episodes (indices 0..episodes-1).
-        world: "robodesk" or "board".
+        world: a registered world that can collect (`WorldSpec.can_collect`).
         length: actions per episode (frames = length + 1).
         scripted_fraction: share of episodes driven by the noisy scripted solver.
         seed: base seed; episode i uses seed (seed, i).
@@ -66,8 +48,9 @@ class CollectConfig:
     world: str = "robodesk"
 
     def __post_init__(self) -> None:
-        if self.world not in WORLDS:
-            raise ValueError(f"world must be one of {WORLDS}, got {self.world!r}")
+        spec = get_world(self.world, "--env")
+        if not spec.can_collect:
+            raise ValueError(f"the {self.world} world has no collection policies")
         if not 32 <= self.image_size <= 512:
             raise ValueError(f"image_size must be in [32, 512], got {self.image_size}")
         if self.episodes < 1:
@@ -78,100 +61,17 @@ class CollectConfig:
             raise ValueError(f"scripted_fraction must be in [0, 1], got {self.scripted_fraction}")
 
 
-class RandomAR1Policy:
-    """Time-correlated random actions that stay within the desk workspace."""
-
-    def __init__(self, rng: np.random.Generator, beta: float = 0.7, sigma: float = 0.7) -> None:
-        self.rng, self.beta, self.sigma = rng, beta, sigma
-        self.prev = np.zeros(5)
-        self.grip = float(rng.choice([-1.0, 1.0]))
-
-    def act(self, positions: dict[str, np.ndarray]) -> np.ndarray:
-        eps = self.rng.normal(0.0, self.sigma, 5)
-        a = self.beta * self.prev + np.sqrt(1 - self.beta**2) * eps
-        ee = positions["end_effector"]
-        outside = np.clip(ee, WORKSPACE_LOW, WORKSPACE_HIGH) - ee  # metres back inside
-        a[:3] += outside / 0.04
-        a[3] *= 0.3
-        if self.rng.random() < 0.1:
-            self.grip = -self.grip
-        a[4] = self.grip
-        a = np.clip(a, -1.0, 1.0)
-        self.prev = a
-        return a
-
-
-class BoardRandomPolicy:
-    """Time-correlated random Δ(x, y) in metres that turns back before the board's rim."""
-
-    def __init__(self, rng: np.random.Generator, beta: float = 0.7, sigma: float = 0.05) -> None:
-        from vlmpc.envs.board_scene import BOARD_X, BOARD_Y
-
-        self.rng, self.beta, self.sigma = rng, beta, sigma
-        self.prev = np.zeros(2)
-        self.low = np.array([BOARD_X[0], BOARD_Y[0]]) + BOARD_EDGE_MARGIN
-        self.high = np.array([BOARD_X[1], BOARD_Y[1]]) - BOARD_EDGE_MARGIN
-
-    def act(self, positions: dict[str, np.ndarray]) -> np.ndarray:
-        eps = self.rng.normal(0.0, self.sigma, 2)
-        a = self.beta * self.prev + np.sqrt(1 - self.beta**2) * eps
-        ee = np.asarray(positions["end_effector"], dtype=np.float64)[:2]
-        a += np.clip(ee, self.low, self.high) - ee  # back toward the board's inside
-        a = np.clip(a, -0.1, 0.1)
-        self.prev = a
-        return a
-
-
-def collect_episode(env_for: Callable[[str], object], cfg: CollectConfig, index: int) -> Episode:
+def collect_episode(env_for: Callable[[str], Any], cfg: CollectConfig, index: int) -> Episode:
     """Records episode ``index`` (deterministic in (cfg.seed, index))."""
-    if cfg.world == "board":
-        return _collect_board_episode(env_for, cfg, index)
-    from vlmpc.envs.robodesk import TASKS
-    from vlmpc.envs.robodesk_solvers import ScriptedSolver
-
+    spec = get_world(cfg.world)
+    assert spec.collect_policy is not None
     rng = np.random.default_rng([cfg.seed, index])
-    task = TASKS[int(rng.integers(len(TASKS)))]
-    scripted = rng.random() < cfg.scripted_fraction
+    task = spec.tasks[int(rng.integers(len(spec.tasks)))]
+    scripted = bool(rng.random() < cfg.scripted_fraction)
     env = env_for(task)
-    obs = env.reset(seed=int(rng.integers(2**31)))  # type: ignore[attr-defined]
-    if scripted:
-        policy_name = "scripted_noisy"
-        solver = ScriptedSolver(task, noise=float(rng.uniform(0.1, 0.4)), rng=rng)
-        act: Callable[[Observation], np.ndarray] = solver.act
-    else:
-        policy_name = "random_ar1"
-        random_policy = RandomAR1Policy(rng, sigma=float(rng.uniform(0.4, 1.0)))
-        act = lambda o: random_policy.act(o.privileged["positions"])  # noqa: E731
-    return _record(env, obs, act, cfg.length, (task, index, policy_name))
-
-
-def _collect_board_episode(
-    env_for: Callable[[str], object], cfg: CollectConfig, index: int
-) -> Episode:
-    from vlmpc.envs.board import ACTION_SPACE
-    from vlmpc.envs.board_solvers import PushSolver, PushSolverConfig
-    from vlmpc.envs.board_tasks import TASK_KINDS
-
-    rng = np.random.default_rng([cfg.seed, index])
-    task = TASK_KINDS[int(rng.integers(len(TASK_KINDS)))]
-    scripted = rng.random() < cfg.scripted_fraction
-    env = env_for(task)
-    obs = env.reset(seed=int(rng.integers(2**31)))  # type: ignore[attr-defined]
-    walker = BoardRandomPolicy(rng, sigma=float(rng.uniform(0.03, 0.08)))
-    if scripted:
-        policy_name = "scripted_noisy"
-        solver = PushSolver(PushSolverConfig(noise=float(rng.uniform(0.1, 0.4))), rng=rng)
-
-        def act(o: Observation) -> np.ndarray:
-            action = solver.act(o)
-            return walker.act(o.privileged["positions"]) if solver.done else action
-    else:
-        policy_name = "random_ar1"
-
-        def act(o: Observation) -> np.ndarray:
-            return walker.act(o.privileged["positions"])
-
-    return _record(env, obs, act, cfg.length, (task, index, policy_name), ACTION_SPACE.names)
+    obs = env.reset(seed=int(rng.integers(2**31)))
+    policy = spec.collect_policy(task, scripted, rng)
+    return _record(env, obs, policy.act, cfg.length, (task, index, policy.name), spec.action_space)
 
 
 def _record(
@@ -180,14 +80,16 @@ def _record(
     act: Callable[[Observation], np.ndarray],
     length: int,
     meta: tuple[str, int, str],
-    action_names: tuple[str, ...] = ("dx", "dy", "dz", "wrist", "grip"),
+    space: ActionSpace,
 ) -> Episode:
     """Steps ``env`` from ``obs`` with ``act`` for ``length`` steps; meta = (task, seed, policy)."""
     frames, actions, states = [obs.image], [], [obs.state]
     for _ in range(length):
-        out = env.step(act(obs))  # type: ignore[attr-defined]
+        action = act(obs)
+        out = env.step(action)  # type: ignore[attr-defined]
         obs = out.observation
-        actions.append(out.info["action"])
+        # the action the world applied (after clipping), where it reports one
+        actions.append(out.info.get("action", space.clip(space.validate(action))[0]))
         frames.append(obs.image)
         states.append(obs.state)
     task, seed, policy = meta
@@ -198,28 +100,20 @@ def _record(
         task=task,
         seed=seed,
         policy=policy,
-        action_names=tuple(action_names),
+        action_names=space.names,
     )
 
 
 def store_meta(cfg: CollectConfig) -> dict[str, object]:
-    if cfg.world == "board":
-        from vlmpc.envs.board import ACTION_SPACE
-
-        return {
-            "world": "board",
-            "image_size": cfg.image_size,
-            "action_names": list(ACTION_SPACE.names),
-            "action_low": list(ACTION_SPACE.low),
-            "action_high": list(ACTION_SPACE.high),
-        }
+    spec = get_world(cfg.world)
+    space = spec.action_space
     return {
-        "world": "robodesk",
+        "world": cfg.world,
         "image_size": cfg.image_size,
-        "quality": cfg.quality,
-        "action_names": ["dx", "dy", "dz", "wrist", "grip"],
-        "action_low": [-1.0] * 5,
-        "action_high": [1.0] * 5,
+        **({"quality": cfg.quality} if spec.render_quality else {}),
+        "action_names": list(space.names),
+        "action_low": list(space.low),
+        "action_high": list(space.high),
     }
 
 
@@ -227,18 +121,13 @@ def _worker(
     root: str, cfg: CollectConfig, worker: int, workers: int, queue: object, parent: int
 ) -> None:
     store = EpisodeStore(root)
+    spec = get_world(cfg.world)
     envs: dict[str, Any] = {}
 
     def env_for(task: str) -> Any:
         if task not in envs:
-            if cfg.world == "board":
-                from vlmpc.envs.board import BoardEnv
-
-                envs[task] = BoardEnv(task, image_size=cfg.image_size, boxes=False)
-            else:
-                from vlmpc.envs.robodesk import RoboDeskEnv
-
-                envs[task] = RoboDeskEnv(task, image_size=cfg.image_size, quality=cfg.quality)
+            assert spec.make_env is not None
+            envs[task] = spec.make_env(task, cfg.image_size, cfg.quality)
         return envs[task]
 
     for index in range(worker, cfg.episodes, workers):

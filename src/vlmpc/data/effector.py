@@ -16,7 +16,8 @@ store the world's state with every frame, so the box comes from the simulator, t
 effector covers (RoboDesk: area-resampled from the box render; board: one sample a pixel), so
 the bench can tell the effector's pixels from the background and the edges in its box.
 
-Worlds: "robodesk" (76-D VP² states) and "board" (its full simulator state, `BoardEnv.get_state`).
+Worlds say how (`vlmpc.worlds.EffectorSupport`: an env to restore states into, the box of the
+restored effector, an optional fast projection); `supports_effector` tells which can.
 Boxes are (F, 4) float arrays ``x1, y1, x2, y2`` in pixels of the ``image_size`` frame; a frame
 whose effector is out of view is a row of NaN.
 """
@@ -28,26 +29,37 @@ from typing import Any
 
 import numpy as np
 
+from vlmpc.worlds import EffectorSupport, get_world
+
 __all__ = [
     "PROJECTION_HALF",
     "SOURCES",
-    "WORLDS",
     "effector_boxes",
     "effector_coverage",
+    "supports_effector",
     "union_boxes",
 ]
 
 SOURCES = ("segmentation", "projection")
-WORLDS = ("robodesk", "board")
 # Half side of the projected square, a fraction of the image side: 8 px at 64, about the
 # extent of the hand and fingers that segmentation boxes give at 64 px (≈ 13 × 13 px).
 PROJECTION_HALF = 0.125
-_VP2_STATE_DIM = 76
 
 
-def _robodesk_qpos(state: np.ndarray) -> np.ndarray:
-    """qpos (38,) of a 76-D VP² state: robot qpos 9, robot qvel 9, object qpos 29, ..."""
-    return np.concatenate([state[:9], state[18:47]])
+def supports_effector(world: object) -> bool:
+    """Whether the registered world ``world`` can box its effector in recorded states."""
+    from vlmpc.worlds import world_names
+
+    return world in world_names() and get_world(str(world)).effector is not None
+
+
+def _support(world: str) -> EffectorSupport:
+    spec = get_world(world, "the store's world")
+    if spec.effector is None:
+        raise ValueError(
+            f"effector boxes need a world that can restore its states; this one is {world!r}"
+        )
+    return spec.effector
 
 
 def effector_boxes(
@@ -61,7 +73,7 @@ def effector_boxes(
 
     Args:
         states: one (L+1, S) array per episode.
-        world: the store's world, "robodesk" or "board".
+        world: the store's world (one that `supports_effector`).
         image_size: side of the frames the boxes are for.
         source: "segmentation" or "projection" (see the module docstring).
         env: an env of that world rendering ``image_size`` frames to reuse (its physics state
@@ -101,54 +113,43 @@ def _with_env(
     run: Callable[[Any], list[np.ndarray]],
 ) -> list[np.ndarray]:
     """Validates the states and calls ``run`` with ``env`` or a fresh env of ``world``."""
-    if world not in WORLDS:
-        raise ValueError(f"effector boxes need a store of world {WORLDS}; this one is {world!r}")
-    if world == "robodesk":
+    support = _support(world)
+    if support.state_dim is not None:
         for k, s in enumerate(states):
-            if s.ndim != 2 or s.shape[1] != _VP2_STATE_DIM:
+            if s.ndim != 2 or s.shape[1] != support.state_dim:
                 raise ValueError(
-                    f"episode {k}: RoboDesk states must be (L+1, {_VP2_STATE_DIM}), got {s.shape}"
+                    f"episode {k}: {world} states must be (L+1, {support.state_dim}), got {s.shape}"
                 )
     if env is not None:
         if env.image_size != image_size:
             raise ValueError(f"env renders {env.image_size} px frames, image_size is {image_size}")
         return run(env)
-    if world == "robodesk":
-        from vlmpc.envs.robodesk import RoboDeskEnv
-
-        with RoboDeskEnv("push_red", image_size=image_size) as own:
-            return run(own)
-    from vlmpc.envs.board import BoardEnv
-
-    with BoardEnv(image_size=image_size, boxes=False) as board:
-        return run(board)
+    own = support.make_env(image_size)
+    try:
+        return run(own)
+    finally:
+        own.close()
 
 
 def _restore(env: Any, world: str, state: np.ndarray) -> None:
-    if world == "robodesk":
-        env.physics.data.qpos[:] = _robodesk_qpos(state)
-        env.physics.forward()
-    else:
-        env.set_state(state)
+    _support(world).restore(env, state)
 
 
 def _boxes(states: Sequence[np.ndarray], world: str, source: str, env: Any) -> list[np.ndarray]:
-    if world == "robodesk" and source == "projection":
+    support = _support(world)
+    if source == "projection" and support.project is not None:
         half = PROJECTION_HALF * env.image_size
         out = []
         for s in states:
-            uv = env.project(s[:, -3:])  # the IK site, the last 3 entries of the VP² state
+            uv = support.project(env, s)
             out.append(np.concatenate([uv - half, uv + half], axis=1).clip(0, env.image_size))
         return out
     out = []
     for s in states:
         rows = np.full((s.shape[0], 4), np.nan)
         for i, state in enumerate(s):
-            _restore(env, world, state)
-            if world == "robodesk":
-                box = env.boxes().get("end_effector")
-            else:
-                box = env.boxes(source=source).get("end_effector")
+            support.restore(env, state)
+            box = support.box(env, source)
             if box is not None:
                 rows[i] = (box.x1, box.y1, box.x2, box.y2)
         out.append(rows)

@@ -83,13 +83,11 @@ from vlmpc.envs.board_tasks import (
     sample_goal,
     subgoals,
 )
-from vlmpc.types import ActionSpace, Box, Observation, Task
+from vlmpc.envs.board_world import ACTION_SPACE, NAME
+from vlmpc.types import Box, Observation, Task
 
 __all__ = ["ACTION_SPACE", "SUBSTEPS", "TIMESTEP", "BoardEnv"]
 
-ACTION_SPACE = ActionSpace(
-    names=("dx", "dy"), low=(-0.1, -0.1), high=(0.1, 0.1), translation=(0, 1), gripper=None
-)
 TIMESTEP = 0.002
 SUBSTEPS = 50  # 50 × 2 ms = 0.1 s: 10 Hz control
 RAMP_SUBSTEPS = 30
@@ -123,6 +121,8 @@ class BoardEnv:
     """
 
     action_space = ACTION_SPACE
+
+    world_name = NAME  # its registered world (`vlmpc.worlds`)
 
     def __init__(
         self,
@@ -513,7 +513,7 @@ class BoardEnv:
             self._oracle_block = b
             anchors["subgoal_next"] = np.array([point[0], point[1], EE_HEIGHT])
         priv: dict[str, Any] = {
-            "world": "board",
+            "world": NAME,
             "task": self.task,
             "instruction": self.instruction,
             "goal": self.goal,

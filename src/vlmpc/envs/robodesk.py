@@ -43,28 +43,8 @@ from PIL import Image
 
 from vlmpc.envs.base import StepOutcome
 from vlmpc.envs.robodesk_solvers import ScriptedSolver, Waypoint
-from vlmpc.types import ActionSpace, Box, Observation
-
-TASKS: tuple[str, ...] = (
-    "push_red",
-    "push_green",
-    "push_blue",
-    "open_slide",
-    "open_drawer",
-    "upright_block_off_table",
-    "flat_block_off_table",
-)
-
-ACTION_SPACE = ActionSpace(
-    names=("dx", "dy", "dz", "wrist", "grip"),
-    low=(-1.0, -1.0, -1.0, -1.0, -1.0),
-    high=(1.0, 1.0, 1.0, 1.0, 1.0),
-    translation=(0, 1, 2),
-    rotation=(3,),
-    gripper=4,
-    gripper_open=1.0,
-    gripper_closed=-1.0,
-)
+from vlmpc.envs.robodesk_world import ACTION_SPACE, NAME, TASKS
+from vlmpc.types import Box, Observation
 
 # VP² camera (REFERENCE.md §1): crop box given for a 120-px render.
 CAMERA = {"distance": 1.8, "azimuth": 90.0, "elevation": -60.0, "lookat": (0.0, 0.535, 1.1)}
@@ -286,6 +266,8 @@ class RoboDeskEnv:
     """
 
     action_space = ACTION_SPACE
+
+    world_name = NAME  # its registered world (`vlmpc.worlds`)
 
     def __init__(
         self,
@@ -572,7 +554,7 @@ class RoboDeskEnv:
         positions = self.positions()
         guide = self._guide.update(step, positions)
         privileged: dict[str, Any] = {
-            "world": "robodesk",
+            "world": NAME,
             "task": self.task,
             "positions": {**positions, "subgoal_next": guide.pop("subgoal_next").copy()},
             "joints": self.joints(),

@@ -18,15 +18,22 @@ Parts (all implement the package's protocols):
 from __future__ import annotations
 
 from dataclasses import dataclass, field
-from typing import Any
+from typing import Any, ClassVar
 
 import numpy as np
 import torch
 import torch.nn.functional as F
 
 from vlmpc.envs.base import StepOutcome
-from vlmpc.types import ActionSpace, Box, Observation, Task
-from vlmpc.vlm.base import CostWeight, DirectionProposal, Localization
+from vlmpc.types import (
+    ActionSpace,
+    Box,
+    CostWeight,
+    DirectionProposal,
+    Localization,
+    Observation,
+    Task,
+)
 
 __all__ = ["ToyOracleVLM", "ToyPointEnv", "ToyPredictor", "ToyWorld", "render_toy"]
 
@@ -111,6 +118,7 @@ class ToyPointEnv:
     State vector: [agent x, agent y, goal x, goal y, obstacle x, obstacle y] (obstacle NaN if none).
     """
 
+    world_name: ClassVar[str] = "toy"  # its registered world (`vlmpc.envs.toy_world`)
     world: ToyWorld = field(default_factory=ToyWorld)
     with_obstacle: bool = False
     task: str = "reach"

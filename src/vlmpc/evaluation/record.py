@@ -31,6 +31,7 @@ from vlmpc.evaluation.compose import Episode
 from vlmpc.evaluation.video import write_video
 from vlmpc.evaluation.viz import annotate_observation, localization_pairs, plan_figure, write_png
 from vlmpc.types import PlanResult
+from vlmpc.versions import environment_versions
 
 __all__ = ["SUMMARY_VERSION", "plan_to_dict", "play"]
 
@@ -114,6 +115,7 @@ def play(
         out.mkdir(parents=True, exist_ok=True)
         if figures:
             (out / "steps").mkdir(exist_ok=True)
+            episode.recorder.keep = True  # the figures show predicted videos
     space = episode.env.action_space
     vlm = episode.vlm
     if vlm is not None:
@@ -136,10 +138,7 @@ def play(
         last = snap
         if rec.success and first_success_s is None:
             first_success_s = now
-        loc = vlm.last_localization if vlm is not None else None
-        if vlm is not None:
-            vlm.last_localization = None
-        boxes = localization_pairs(loc)
+        boxes = localization_pairs(rec.plan.localization if rec.plan is not None else None)
         if rec.plan is not None and plans:
             row["plan"] = plan_to_dict(rec.plan)
         records.append(row)
@@ -170,7 +169,7 @@ def play(
         rng=episode.rng(),
         state=episode.reset_state,
         on_step=on_step,
-        keep_plans=plans or (out is not None and figures),
+        keep_plans=plans or out is not None,  # the video draws each step's φ_C boxes
     )
     wall = time.perf_counter() - start
     summary: dict[str, Any] = {
@@ -200,6 +199,7 @@ def play(
             if vlm is not None
             else {}
         ),
+        "versions": environment_versions(),
         "records": records,
     }
     if episode.task.instruction is not None:

@@ -2,10 +2,10 @@
 
 A run is a grid of jobs (method × task × seed × instance) under the VP² protocol (REFERENCE.md
 §1): reset to the instance's start state, one zero-action step, 14 planned steps; success if any
-recorded state succeeds. Suite "board" runs the block board's task kinds from language
-instructions (instance j = reset seed j, at most 200 env steps as Language Table's evaluation;
-`vlmpc.evaluation.compose` holds the world defaults). An episode stops at its first successful
-state (the same success as running to the limit, in less time) or when φ_s says the task is done.
+recorded state succeeds. A suite is a registered world (`vlmpc.worlds`) and takes its defaults
+(the block board, e.g., runs language instructions for at most 200 env steps). An episode stops
+at its first successful state (the same success as running to the limit, in less time) or when
+φ_s says the task is done.
 Layout::
 
     RUN_DIR/run.json                                  config, exact commands, machine
@@ -44,6 +44,11 @@ from datetime import UTC, datetime
 from pathlib import Path
 from typing import Any
 
+from vlmpc.atomic import write_json_atomic
+from vlmpc.versions import environment_versions
+from vlmpc.evaluation.options import RunOptions, options_of, resolve_options
+from vlmpc.worlds import get_world
+
 __all__ = [
     "EVAL_VERSION",
     "EvalConfig",
@@ -61,27 +66,26 @@ __all__ = [
 
 EVAL_VERSION = 1
 # Fields that only say how a run executes; they may change between a run and its resumption.
-EXECUTION_FIELDS = ("workers", "ray_address", "vlm_concurrency", "threads")
+EXECUTION_FIELDS = ("workers", "ray_address", "vlm_concurrency", "threads", "device", "vlm_log")
 
 
 @dataclass(frozen=True)
-class EvalConfig:
-    """A benchmark run.
+class EvalConfig(RunOptions):
+    """A benchmark run: a grid of episodes sharing one set of `RunOptions`.
 
     Attributes:
-        suite: "robodesk" (VP² tasks), "board" (the block board's task kinds) or "toy" (the toy
-            world, for tests).
+        suite: the world (`vlmpc.worlds.world_names`).
         tasks: tasks of the suite to run.
         instances: goal instances per task, j = 0 … instances−1 (VP²: 30).
         seeds: planner seeds S (VP²: 1–4).
         methods: `vlmpc.config.METHODS` to compare.
-        goal, vlm, predictor, checkpoint, preset, num_samples, horizon, quality, goals_dir,
-            max_steps, image_size: as in `vlmpc.evaluation.compose.EpisodeConfig` (None takes
-            the suite's world default, resolved here so that run.json records it).
         workers: local worker processes (1 = run in this process).
         ray_address: Ray cluster address ("local" for a local instance), or None.
         vlm_concurrency: at most this many VLM calls at once across all workers.
         threads: torch threads per worker.
+
+    The `RunOptions` fields are those of every episode (None takes the suite's world default,
+    resolved here so that run.json records it).
     """
 
     suite: str = "robodesk"
@@ -89,53 +93,28 @@ class EvalConfig:
     instances: int = 30
     seeds: tuple[int, ...] = (1,)
     methods: tuple[str, ...] = ("vlmpc",)
-    goal: str | None = None
-    vlm: str = "oracle"
-    predictor: str = "dmvfn"
-    checkpoint: str | None = None
-    preset: str | None = None
-    num_samples: int | None = None
-    horizon: int | None = None
-    quality: str = "fast"
-    goals_dir: str = "goals/robodesk"
-    max_steps: int | None = None
     workers: int = 1
     ray_address: str | None = None
     vlm_concurrency: int = 4
     threads: int = 1
-    image_size: int | None = None
 
     def __post_init__(self) -> None:
         from vlmpc.config import METHODS
-        from vlmpc.evaluation.compose import PIXEL_METHODS, WORLD_DEFAULTS, WORLDS
 
-        if self.suite not in WORLDS:
-            raise ValueError(f"EvalConfig.suite must be one of {WORLDS}, got {self.suite!r}")
-        _, goal, preset_name, max_steps = WORLD_DEFAULTS[self.suite]
-        for name, default in (("goal", goal), ("preset", preset_name), ("max_steps", max_steps)):
-            if getattr(self, name) is None:
-                object.__setattr__(self, name, default)
-        known = suite_tasks(self.suite)
-        if not self.tasks or any(t not in known for t in self.tasks):
+        spec = get_world(self.suite, "--suite")
+        if not self.tasks or any(t not in spec.tasks for t in self.tasks):
             raise ValueError(
-                f"EvalConfig.tasks must be a non-empty subset of {known}, got {self.tasks}"
+                f"--tasks must be a non-empty subset of {spec.tasks}, got {self.tasks}"
             )
         if not self.methods or any(m not in METHODS for m in self.methods):
-            raise ValueError(f"EvalConfig.methods must be among {METHODS}, got {self.methods}")
-        pixel_only = [m for m in self.methods if m in PIXEL_METHODS]
-        if self.suite == "board" and pixel_only:
-            raise ValueError(
-                f"methods {pixel_only} score pixels against a goal image; the board's tasks are "
-                "language instructions without goal images (use vlmpc, vlmpc-rs or vlmpc-vs)"
-            )
-        if self.goal == "language" and pixel_only:
-            raise ValueError(f"methods {pixel_only} use the pixel cost and need goal='image'")
+            raise ValueError(f"--method must be among {METHODS}, got {self.methods}")
+        resolve_options(self, spec, self.methods)
         if not self.seeds:
-            raise ValueError("EvalConfig.seeds must name at least one seed")
+            raise ValueError("--seeds must name at least one seed")
         for name, low in (("instances", 1), ("workers", 1), ("vlm_concurrency", 1), ("threads", 1)):
             value = getattr(self, name)
             if value < low:
-                raise ValueError(f"EvalConfig.{name} must be >= {low}, got {value}")
+                raise ValueError(f"--{name.replace('_', '-')} must be >= {low}, got {value}")
 
     def episode_fields(self) -> dict[str, Any]:
         """The fields that define the episodes (what a resumed run must share)."""
@@ -143,18 +122,8 @@ class EvalConfig:
 
 
 def suite_tasks(suite: str) -> tuple[str, ...]:
-    """Every task of a suite ("robodesk", "board" or "toy")."""
-    if suite == "toy":
-        from vlmpc.evaluation.compose import TOY_TASKS
-
-        return TOY_TASKS
-    if suite == "board":
-        from vlmpc.envs.board_tasks import TASK_KINDS
-
-        return TASK_KINDS
-    from vlmpc.envs.robodesk import TASKS
-
-    return TASKS
+    """Every task of a suite (a registered world)."""
+    return get_world(suite, "--suite").tasks
 
 
 @dataclass(frozen=True, order=True)
@@ -202,17 +171,6 @@ def read_episode(path: Path) -> dict[str, Any] | None:
 def pending_jobs(run_dir: Path, jobs: Sequence[Job]) -> list[Job]:
     """The jobs without a finished episode file."""
     return [j for j in jobs if read_episode(episode_path(run_dir, j)) is None]
-
-
-def write_json_atomic(path: Path, data: Any) -> None:
-    """Writes JSON so that ``path`` holds either the old content or all of the new."""
-    path.parent.mkdir(parents=True, exist_ok=True)
-    tmp = path.with_name(f".{path.name}.tmp-{os.getpid()}")
-    with open(tmp, "w", encoding="utf-8") as f:
-        json.dump(data, f, indent=1)
-        f.flush()
-        os.fsync(f.fileno())
-    os.replace(tmp, path)
 
 
 def machine_info() -> dict[str, Any]:
@@ -277,23 +235,13 @@ class _Spec:
 def _episode_config(config: EvalConfig, job: Job, run_dir: Path) -> dict[str, Any]:
     network = config.vlm.strip() != "oracle"
     return {
+        **options_of(config),
         "env": config.suite,
         "task": job.task,
-        "goal": config.goal,
-        "vlm": config.vlm,
-        "predictor": config.predictor,
-        "checkpoint": config.checkpoint,
-        "preset": config.preset,
         "method": job.method,
         "instance": job.instance,
-        "goals_dir": config.goals_dir,
         "seed": job.seed,
-        "max_steps": config.max_steps,
-        "num_samples": config.num_samples,
-        "horizon": config.horizon,
-        "quality": config.quality,
         "vlm_cache": str(run_dir / "vlm_cache") if network else None,
-        "image_size": config.image_size,
     }
 
 
@@ -345,7 +293,7 @@ def _prepare(run_dir: Path, config: EvalConfig, command: Sequence[str]) -> None:
         meta = json.loads(path.read_text(encoding="utf-8"))
         old = meta.get("config", {})
         new = config.episode_fields()
-        diff = [k for k in new if _jsonable(new[k]) != old.get(k)]
+        diff = [k for k in new if _jsonable(new[k]) != _old_value(old, k)]
         if diff:
             k = diff[0]
             raise ValueError(
@@ -359,12 +307,22 @@ def _prepare(run_dir: Path, config: EvalConfig, command: Sequence[str]) -> None:
             "config": _jsonable(config.episode_fields()),
             "command": list(command),
             "machine": machine_info(),
+            "versions": environment_versions(),
             "created": now,
             "invocations": [invocation],
         }
     write_json_atomic(path, meta)
     for stale in run_dir.glob("episodes/*/*/.*.tmp-*"):
         stale.unlink(missing_ok=True)  # left by a run killed while writing
+
+
+def _old_value(old: dict[str, Any], key: str) -> Any:
+    """A recorded field, or its default when the run predates the field."""
+    if key in old:
+        return old[key]
+    f = EvalConfig.__dataclass_fields__[key]
+    default = f.default_factory() if callable(f.default_factory) else f.default  # type: ignore[misc]
+    return _jsonable(default)
 
 
 def _jsonable(value: Any) -> Any:

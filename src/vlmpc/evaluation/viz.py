@@ -21,8 +21,7 @@ import numpy as np
 import torch
 
 from vlmpc.evaluation.video import upscale
-from vlmpc.types import ActionSpace, Box, PlanResult
-from vlmpc.vlm.base import Localization
+from vlmpc.types import ActionSpace, Box, Localization, PlanResult
 
 __all__ = [
     "annotate_observation",

@@ -58,27 +58,20 @@ class SimulatorPredictor:
         return torch.from_numpy(out).permute(0, 1, 4, 2, 3).float().div_(255.0)
 
 
-def make_simulator_predictor(live: Any, **env_kwargs: Any) -> SimulatorPredictor:
-    """A SimulatorPredictor with a fresh copy of ``live``'s world (same task, size and looks)."""
-    from vlmpc.envs.board import BoardEnv
-    from vlmpc.envs.robodesk import RoboDeskEnv
+def make_simulator_predictor(live: Any, world: str | None = None) -> SimulatorPredictor:
+    """A SimulatorPredictor with a fresh copy of ``live``'s world (same task, size and looks).
 
-    sim: Env
-    if isinstance(live, RoboDeskEnv):
-        sim = RoboDeskEnv(live.task, image_size=live.image_size, quality=live.quality, **env_kwargs)
-    elif isinstance(live, BoardEnv):
-        # boxes are not needed in the copy: only its frames are read
-        sim = BoardEnv(
-            live.task,
-            image_size=live.image_size,
-            blocks=live.blocks,
-            appearance=live.appearance,
-            boxes=False,
-            **env_kwargs,
-        )
-        # the copy's observations still compute sub-goals: "all_to_areas" needs the live
-        # episode's goal and block -> area assignment (only frames are read from the copy)
-        sim.set_goal(live.goal, dict(live.assignment) or None)
-    else:
-        raise TypeError(f"no simulator copy is known for {type(live).__name__}")
-    return SimulatorPredictor(live, sim)
+    Args:
+        live: the env the controller acts in.
+        world: its registered world's name; None = the world whose ``copy`` accepts it, found
+            from ``live.world_name`` when the env names itself.
+    """
+    from vlmpc.worlds import get_world
+
+    name = world if world is not None else getattr(live, "world_name", None)
+    if name is None:
+        raise ValueError(f"name the world of {type(live).__name__} to copy it (world=...)")
+    spec = get_world(str(name))
+    if spec.copy is None:
+        raise ValueError(f"the {spec.name} world has no simulator copy")
+    return SimulatorPredictor(live, spec.copy(live))

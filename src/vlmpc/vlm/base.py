@@ -1,68 +1,14 @@
-"""The `VLM` protocol and its typed replies (paper eqs. 1, 10, 14)."""
+"""The `VLM` protocol (paper eqs. 1, 10, 14); its typed replies are in `vlmpc.types`."""
 
 from __future__ import annotations
 
 from dataclasses import dataclass, field
 from typing import Protocol, runtime_checkable
 
-from vlmpc.types import ActionSpace, Box, Observation, Task
+from vlmpc.types import ActionSpace, CostWeight, DirectionProposal, Localization, Observation, Task
 
-
-@dataclass(frozen=True)
-class DirectionProposal:
-    """φ_s reply (eq. 1): a coarse direction per action axis.
-
-    Attributes:
-        signs: {axis name: -1 | 0 | +1} for every translation and rotation axis.
-        gripper: 0 (open) or 1 (closed), or None when the world has no gripper.
-        target: name of the object the robot should interact with next.
-        done: the VLM judges the task complete.
-        fallback: None for a genuine reply, else why a fallback was used.
-        privileged: True when produced from simulator knowledge (the oracle).
-    """
-
-    signs: dict[str, int]
-    gripper: int | None = None
-    target: str = ""
-    done: bool = False
-    fallback: str | None = None
-    privileged: bool = False
-
-
-@dataclass(frozen=True)
-class Localization:
-    """φ_C reply (eq. 10): boxes in pixels of the observation.
-
-    Attributes:
-        end_effector: e_t, or None if not found.
-        subgoal: s_t (the next object to interact with), or None.
-        interference: I_t, every object to avoid (may be empty).
-        subgoal_name / interference_names: what the boxes are.
-        subgoal_fixed: s_t is a place rather than an object: it stays where it is in every
-            predicted frame instead of being tracked.
-    """
-
-    end_effector: Box | None
-    subgoal: Box | None
-    interference: tuple[Box, ...] = ()
-    subgoal_name: str = ""
-    interference_names: tuple[str, ...] = ()
-    fallback: str | None = None
-    privileged: bool = False
-    subgoal_fixed: bool = False
-
-
-@dataclass(frozen=True)
-class CostWeight:
-    """φ_D reply (eq. 14): w_D ∈ {0, 0.5, 1}, the weight of the pixel cost."""
-
-    w_pixel: float
-    fallback: str | None = None
-    privileged: bool = False
-
-    def __post_init__(self) -> None:
-        if self.w_pixel not in (0.0, 0.5, 1.0):
-            raise ValueError(f"w_pixel must be one of 0, 0.5, 1, got {self.w_pixel}")
+# The typed replies live in `vlmpc.types` (the stages read them); re-exported here.
+__all__ = ["VLM", "CostWeight", "DirectionProposal", "Localization", "VLMStats"]
 
 
 @dataclass

@@ -25,6 +25,7 @@ bad or late reply. With ``cache_dir`` the backend caches replies there (a record
 from __future__ import annotations
 
 import json
+from collections.abc import Mapping
 from pathlib import Path
 from typing import Any
 from urllib.parse import parse_qsl
@@ -33,7 +34,6 @@ from vlmpc.vlm.base import VLM
 from vlmpc.vlm.cache import CallLog, VLMCache
 from vlmpc.vlm.fallback import FallbackVLM
 from vlmpc.vlm.oracle import OracleVLM
-from vlmpc.vlm.prompts import ROBODESK_AXIS_HINTS
 from vlmpc.vlm.twostage import TwoStageVLM
 
 __all__ = ["PRESETS", "box_format_for", "make_vlm", "parse_spec"]
@@ -58,8 +58,6 @@ PRESETS: dict[str, dict[str, Any]] = {
         "structured": "json_object",
     },
 }
-
-AXIS_HINTS: dict[str, dict[str, str]] = {"robodesk": ROBODESK_AXIS_HINTS}
 
 
 def box_format_for(model: str) -> tuple[str, int]:
@@ -149,10 +147,23 @@ def _replay(root: Path, log: CallLog | None) -> Any:
     return ReplayVLM(root, log)
 
 
+def _registered(world: str) -> tuple[dict[str, Any], dict[str, str] | None]:
+    """The oracle table and axis wording a registered world brings (`vlmpc.worlds`), for
+    callers that name a world instead of passing them."""
+    from vlmpc.worlds import get_world, world_names
+
+    if world not in world_names():
+        return {}, None
+    spec = get_world(world)
+    hints = dict(spec.axis_hints) if spec.axis_hints is not None else None
+    return ({world: spec.oracle} if spec.oracle is not None else {}), hints
+
+
 def make_vlm(
     spec: str = "oracle",
     *,
     world: str | None = None,
+    knowledge: Mapping[str, Mapping[str, Any]] | None = None,
     cache_dir: str | Path | None = None,
     log_path: str | Path | None = None,
     axis_hints: dict[str, str] | None = None,
@@ -162,17 +173,23 @@ def make_vlm(
 
     Args:
         spec: what to build, e.g. "oracle", "openai:gpt-4o", "replay:DIR".
-        world: the simulated world ("robodesk"), for the oracle check and the axis wording.
+        world: the simulated world's name, for the oracle's check.
+        knowledge: the oracle's tables {world: {task: Guide | TaskKnowledge}}
+            (`vlmpc.worlds.WorldSpec.oracle`).
         cache_dir: reply cache / recording directory for network backends.
         log_path: JSONL call log.
-        axis_hints: image-terms axis wording; defaults to the world's (`AXIS_HINTS`).
+        axis_hints: image-terms axis wording (`vlmpc.worlds.WorldSpec.axis_hints`), or None.
         **overrides: `OpenAICompatConfig` fields (e.g. timeout_s=3.0) for network backends.
     """
     spec = spec.strip()
+    if world is not None and (knowledge is None or axis_hints is None):
+        known, hints = _registered(world)
+        knowledge = known if knowledge is None else knowledge
+        axis_hints = hints if axis_hints is None else axis_hints
     if spec == "oracle":
-        return OracleVLM(world=world)
+        return OracleVLM(world=world, knowledge=knowledge)
     log = CallLog(log_path) if log_path is not None else None
-    hints = axis_hints if axis_hints is not None else AXIS_HINTS.get(world or "")
+    hints = axis_hints
     cache_root = Path(cache_dir) if cache_dir is not None else None
     inner: Any
     if spec.startswith("replay:"):
@@ -193,6 +210,6 @@ def make_vlm(
     else:
         provider, rest, options = parse_spec(spec)
         if provider == "oracle":
-            return OracleVLM(world=world)
+            return OracleVLM(world=world, knowledge=knowledge)
         inner = _openai_backend(provider, rest, options, cache_root, log, hints, overrides)
     return FallbackVLM(inner, log=log)

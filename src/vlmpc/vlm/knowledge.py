@@ -32,7 +32,7 @@ from __future__ import annotations
 
 from dataclasses import dataclass
 
-__all__ = ["BOARD", "KNOWLEDGE", "ROBODESK", "Guide", "Subgoal", "TaskKnowledge", "Waypoint"]
+__all__ = ["Guide", "Subgoal", "TaskKnowledge", "Waypoint"]
 
 
 @dataclass(frozen=True)
@@ -123,47 +123,3 @@ class Guide:
             raise ValueError(
                 f"Guide.dead_zone_m must be one or three values >= 0 metres, got {self.dead_zone_m}"
             )
-
-
-# RoboDesk: w_m = 1 moves the fingertip ≈ 8 cm a step. 3 cm in x, y (measured against 4 cm, half
-# a step); 1.5 cm in z, so that pushes whose target lies below the reachable height (pressing on
-# the desk top) keep pressing.
-_DESK_DEAD_ZONE = (0.03, 0.03, 0.015)
-
-ROBODESK: dict[str, Guide] = {
-    **{
-        f"push_{c}": Guide(f"press the {c} button", multi_stage=False, dead_zone_m=_DESK_DEAD_ZONE)
-        for c in ("red", "green", "blue")
-    },
-    "open_drawer": Guide("hook the drawer handle and pull", dead_zone_m=_DESK_DEAD_ZONE),
-    "open_slide": Guide("push the slide handle to the right", dead_zone_m=_DESK_DEAD_ZONE),
-    "upright_block_off_table": Guide(
-        "topple the upright block and push it off the right edge", dead_zone_m=_DESK_DEAD_ZONE
-    ),
-    "flat_block_off_table": Guide(
-        "push the flat block off the right edge", dead_zone_m=_DESK_DEAD_ZONE
-    ),
-}
-
-
-def _board(label: str, multi_stage: bool) -> Guide:
-    return Guide(
-        label,
-        multi_stage=multi_stage,
-        dead_zone_m=0.005,
-        object_key="subgoal_block",
-    )
-
-
-BOARD: dict[str, Guide] = {
-    "block_to_area": _board("push the block to the area", multi_stage=False),
-    "block_to_block": _board("push the block next to the other block", multi_stage=False),
-    "separate": _board("push the block away from the other block", multi_stage=False),
-    "all_to_areas": _board("push every block to a different area", multi_stage=True),
-}
-
-# world name (Observation.privileged["world"]) -> task name -> knowledge
-KNOWLEDGE: dict[str, dict[str, Guide | TaskKnowledge]] = {
-    "robodesk": {**ROBODESK},
-    "board": {**BOARD},
-}

@@ -43,7 +43,7 @@ import numpy as np
 
 from vlmpc.types import ActionSpace, Box, Observation, Task
 from vlmpc.vlm.base import CostWeight, DirectionProposal, Localization, VLMStats
-from vlmpc.vlm.knowledge import KNOWLEDGE, Guide, Subgoal, TaskKnowledge, Waypoint
+from vlmpc.vlm.knowledge import Guide, Subgoal, TaskKnowledge, Waypoint
 
 __all__ = ["OracleError", "OracleVLM"]
 
@@ -71,7 +71,8 @@ class OracleVLM:
         world: expected world name, checked at construction and against each observation; None
             accepts any world in ``knowledge``.
         knowledge: {world: {task: Guide | TaskKnowledge}}; defaults to
-            `vlmpc.vlm.knowledge.KNOWLEDGE`.
+            every registered world's own table (`vlmpc.worlds.WorldSpec.oracle`), which the
+            composition root passes in.
         dead_zone_m: distance per axis under which the sign is 0 (metres, >= 0); None uses the
             `Guide`'s own, or 0.01 for a `TaskKnowledge` table.
     """
@@ -82,7 +83,7 @@ class OracleVLM:
         knowledge: Mapping[str, Mapping[str, Entry]] | None = None,
         dead_zone_m: float | None = None,
     ):
-        self.knowledge = KNOWLEDGE if knowledge is None else knowledge
+        self.knowledge = {} if knowledge is None else knowledge
         if world is not None and world not in self.knowledge:
             raise OracleError(f"OracleVLM knows the worlds {sorted(self.knowledge)}, not {world!r}")
         if dead_zone_m is not None and not dead_zone_m >= 0:

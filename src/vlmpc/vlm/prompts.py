@@ -6,8 +6,8 @@ cache key, so editing a template means adding ``<question>_v2.txt`` and bumping
 `PROMPT_VERSIONS`, never editing a released file in place.
 
 The action axes are described to the model in image terms through ``axis_hints``
-({axis name: "+1 moves ... in the image"}); `ROBODESK_AXIS_HINTS` is the wording for the VP²
-RoboDesk camera (documentation of the camera geometry, not verified against rendered frames).
+({axis name: "+1 moves ... in the image"}); each world registers the wording for its camera
+(`vlmpc.worlds.WorldSpec.axis_hints`).
 """
 
 from __future__ import annotations
@@ -24,7 +24,6 @@ from vlmpc.types import ActionSpace, Task
 __all__ = [
     "PROMPT_VERSIONS",
     "QUESTIONS",
-    "ROBODESK_AXIS_HINTS",
     "RenderedPrompt",
     "direction_schema",
     "ground_schema",
@@ -37,15 +36,6 @@ __all__ = [
 
 QUESTIONS = ("direction", "localize", "weight", "objects", "ground")
 PROMPT_VERSIONS: dict[str, str] = {q: "v1" for q in QUESTIONS}
-
-# VP² camera: azimuth 90, elevation -60, looking from the robot's side toward the desk (+y).
-ROBODESK_AXIS_HINTS: dict[str, str] = {
-    "dx": "+1 moves the end effector to the right in the image, -1 to the left",
-    "dy": "+1 moves the end effector away from the camera (toward the back of the desk, up in "
-    "the image), -1 toward the camera (toward the front edge of the desk)",
-    "dz": "+1 moves the end effector up (away from the desk surface), -1 down toward it",
-    "wrist": "+1 rotates the gripper counter-clockwise as seen from above, -1 clockwise",
-}
 
 
 @dataclass(frozen=True)

@@ -1,0 +1,209 @@
+"""The options of a run and of one episode: the single declaration the CLI derives its flags from.
+
+`RunOptions` holds what one run of the planner is, shared by a single episode and a benchmark of
+many: `EpisodeConfig` (one episode) and `vlmpc.evaluation.runner.EvalConfig` (a grid of them)
+both extend it, and the flags of `vlmpc run` and `vlmpc eval` are derived from its fields
+(`vlmpc.commands.options`), so the two cannot drift. Fields left None take the world's defaults
+(`vlmpc.worlds.WorldSpec`): task, goal, preset, max_steps, goals_dir. ``planner`` holds dotted
+overrides of the planner's config ("sampling.sigma", "cost.repulsion_radius",
+"tracker.search_radius", "mppi_gamma", ...), checked against `vlmpc.config.PlannerConfig`.
+
+Light on purpose (no torch): the CLI imports it to build ``--help``.
+"""
+
+from __future__ import annotations
+
+from collections.abc import Mapping
+from dataclasses import dataclass, field, fields
+from typing import Any
+
+from vlmpc.config import METHODS, PlannerConfig, apply_overrides
+from vlmpc.worlds import WorldSpec, get_world
+
+__all__ = [
+    "GENERIC_PRESETS",
+    "PIXEL_METHODS",
+    "PREDICTORS",
+    "EpisodeConfig",
+    "RunOptions",
+    "options_of",
+    "resolve_options",
+]
+
+GENERIC_PRESETS: tuple[str, ...] = ("cpu", "paper")
+PIXEL_METHODS: tuple[str, ...] = ("vlmpc-pd", "vp2-mppi")
+PREDICTORS: tuple[str, ...] = ("dmvfn", "simulator")
+
+
+def _opt(help_text: str, flag: str | None = None, **extra: Any) -> Any:
+    """Field metadata the CLI derives its flags from."""
+    return {"help": help_text, **({"flag": flag} if flag else {}), **extra}
+
+
+@dataclass(frozen=True)
+class RunOptions:
+    """What one run of the planner is, shared by a single episode and a benchmark.
+
+    Attributes:
+        goal: "image" (the instance's goal image G) or "language" (the instruction L); None =
+            the world's default.
+        vlm: a `vlmpc.vlm.make_vlm` spec ("oracle", "openai:gpt-4o", "replay:DIR", ...).
+        predictor: "dmvfn" (DMVFN-Act) or "simulator" (the world itself: perfect, privileged).
+        checkpoint: DMVFN-Act checkpoint directory; None = the world's shipped one; "untrained"
+            = random weights (latency benchmarks only).
+        preset: planner preset: "cpu", "paper", or one of the world's own; None = the world's.
+        goals_dir: directory of the world's goal files; None = the world's default.
+        max_steps: env steps including the zero-action step (VP²: 15); None = the world's.
+        num_samples, horizon: override the preset's N and T (None keeps them).
+        quality: render quality preset of worlds that have them.
+        vlm_log: JSONL call log of network VLMs.
+        device: torch device of the predictor ("auto", "cpu", "cuda", "cuda:k"); None = auto.
+        instruction: a fixed instruction instead of the instance's (a world with a parser picks
+            the task from it).
+        image_size: observation side in pixels for worlds whose size may change.
+        planner: dotted overrides of the planner config, e.g. {"sampling.sigma": [0.3]}.
+    """
+
+    goal: str | None = field(default=None, metadata=_opt("image or language (world default)"))
+    vlm: str = field(default="oracle", metadata=_opt("oracle | openai:MODEL | replay:DIR | ..."))
+    predictor: str = field(default="dmvfn", metadata=_opt("dmvfn or simulator"))
+    checkpoint: str | None = field(
+        default=None, metadata=_opt("DMVFN-Act checkpoint dir (default: the world's shipped)")
+    )
+    preset: str | None = field(default=None, metadata=_opt("planner preset (world default)"))
+    goals_dir: str | None = field(
+        default=None, metadata=_opt("goal instances dir (world default)", flag="--goals")
+    )
+    max_steps: int | None = field(
+        default=None, metadata=_opt("env steps incl. the zero step (world default)")
+    )
+    num_samples: int | None = field(
+        default=None, metadata=_opt("override the preset's N", flag="--samples")
+    )
+    horizon: int | None = field(default=None, metadata=_opt("override the preset's T"))
+    quality: str = field(default="fast", metadata=_opt("render quality (default fast)"))
+    vlm_log: str | None = field(default=None, metadata=_opt("JSONL log of network VLM calls"))
+    device: str | None = field(default=None, metadata=_opt("auto | cpu | cuda | cuda:K"))
+    instruction: str | None = field(default=None, metadata=_opt("a fixed instruction"))
+    image_size: int | None = field(default=None, metadata=_opt("observation side (pixels)"))
+    planner: Mapping[str, Any] = field(
+        default_factory=dict, metadata=_opt("planner overrides", cli=False)
+    )
+
+
+def resolve_options(options: RunOptions, spec: WorldSpec, methods: tuple[str, ...]) -> None:
+    """Fills the world's defaults into ``options`` and checks it against ``spec``."""
+    for name, default in (
+        ("goal", spec.default_goal),
+        ("preset", spec.default_preset),
+        ("max_steps", spec.max_steps),
+        ("goals_dir", spec.goals_dir),
+    ):
+        if getattr(options, name) is None:
+            object.__setattr__(options, name, default)
+    if options.goal not in spec.goals:
+        raise ValueError(
+            f"--goal must be one of {spec.goals} for {spec.name}, got {options.goal!r}"
+        )
+    if options.predictor not in PREDICTORS:
+        raise ValueError(f"--predictor must be one of {PREDICTORS}, got {options.predictor!r}")
+    presets = (*spec.presets, *spec.planner_presets)
+    if options.preset not in presets:
+        raise ValueError(
+            f"--preset must be one of {tuple(dict.fromkeys(presets))} for {spec.name}, "
+            f"got {options.preset!r}"
+        )
+    if options.max_steps is None or options.max_steps < 1:
+        raise ValueError(f"--max-steps must be >= 1, got {options.max_steps}")
+    for name in ("num_samples", "horizon", "image_size"):
+        value = getattr(options, name)
+        if value is not None and value < 1:
+            raise ValueError(f"{flag_for(name)} must be >= 1 or unset, got {value}")
+    if not isinstance(options.planner, Mapping):
+        raise ValueError(f"planner overrides must be a mapping, got {options.planner!r}")
+    # fails early, naming a bad key or value; the record keeps the validated values
+    checked = apply_overrides(PlannerConfig(), options.planner)
+    object.__setattr__(options, "planner", {k: _value_at(checked, k) for k in options.planner})
+    pixel = [m for m in methods if m in PIXEL_METHODS]
+    if pixel and "image" not in spec.goals:
+        raise ValueError(
+            f"methods {pixel} score pixels against a goal image; the {spec.name} tasks are "
+            "language instructions without goal images (use vlmpc, vlmpc-rs or vlmpc-vs)"
+        )
+    if pixel and options.goal == "language":
+        raise ValueError(f"methods {pixel} use the pixel cost: each needs --goal image")
+
+
+@dataclass(frozen=True)
+class EpisodeConfig(RunOptions):
+    """Everything that defines one episode: a world, a task instance, a method and the options.
+
+    Attributes:
+        env: a registered world (`vlmpc.worlds.world_names`).
+        task: one of its tasks; None = the instruction's task where the world parses
+            instructions, else the world's default.
+        method: one of `vlmpc.config.METHODS`.
+        instance: goal instance j (a row of the goal file, or a reset seed).
+        seed: the planner's random seed S.
+        vlm_cache: reply cache directory for network VLMs (shared by parallel episodes).
+    """
+
+    env: str = field(default="robodesk", metadata=_opt("world"))
+    task: str | None = field(default=None, metadata=_opt("task (world default)"))
+    method: str = field(default="vlmpc", metadata=_opt("planner method", choices=METHODS))
+    instance: int = field(default=0, metadata=_opt("goal instance j (or reset seed)"))
+    seed: int = field(default=0, metadata=_opt("planner seed S (default 0)"))
+    vlm_cache: str | None = field(default=None, metadata=_opt("reply cache dir (network VLMs)"))
+
+    def __post_init__(self) -> None:
+        spec = get_world(self.env, "--env")
+        if self.task is None:
+            task = spec.default_task
+            if self.instruction is not None and spec.task_for_instruction is not None:
+                task = spec.task_for_instruction(self.instruction)
+            object.__setattr__(self, "task", task)
+        spec.check_task(str(self.task), "--task")
+        if self.method not in METHODS:
+            raise ValueError(f"--method must be one of {METHODS}, got {self.method!r}")
+        if self.instance < 0:
+            raise ValueError(f"--instance must be >= 0, got {self.instance}")
+        resolve_options(self, spec, (self.method,))
+        if spec.validate is not None:
+            spec.validate(self.request())
+
+    def request(self, oracle: bool | None = None, predictor_size: int | None = None) -> Any:
+        """The `WorldRequest` this episode makes of its world."""
+        from vlmpc.worlds import WorldRequest
+
+        return WorldRequest(
+            task=str(self.task),
+            instance=self.instance,
+            goals_dir=self.goals_dir,
+            oracle=self.vlm.strip() == "oracle" if oracle is None else oracle,
+            quality=self.quality,
+            instruction=self.instruction,
+            image_size=self.image_size,
+            predictor=self.predictor,
+            predictor_size=predictor_size,
+        )
+
+    @property
+    def world(self) -> WorldSpec:
+        return get_world(self.env)
+
+
+def flag_for(name: str) -> str:
+    """The CLI flag of a `RunOptions` field (the configs' errors name it)."""
+    f = RunOptions.__dataclass_fields__[name]
+    return str(f.metadata.get("flag") or "--" + name.replace("_", "-"))
+
+
+def _value_at(config: Any, dotted: str) -> Any:
+    for part in dotted.split("."):
+        config = getattr(config, part)
+    return list(config) if isinstance(config, tuple) else config
+
+
+def options_of(config: RunOptions) -> dict[str, Any]:
+    """The `RunOptions` fields of a config (an `EvalConfig` or an `EpisodeConfig`)."""
+    return {f.name: getattr(config, f.name) for f in fields(RunOptions)}
