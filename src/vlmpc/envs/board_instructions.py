@@ -1,4 +1,4 @@
-"""Instructions of the block board: the templates, the words for areas and blocks, the parser.
+"""Reading the block board's instructions: the words for blocks and areas, and the parser.
 
 `parse_instruction` turns an instruction into a `vlmpc.envs.board_tasks.BoardGoal`, or refuses it
 with a `ValueError` that says what it did not understand. It reads instructions as mentions:
@@ -24,7 +24,9 @@ with a `ValueError` that says what it did not understand. It reads instructions 
   another); separate / apart / away from / far from (one block from another); "left of the blue
   cube" (a placement relative to a block) and "on top of the blue cube" (stacking) are refused.
 
-Anything else that names exactly one block and one area is a block-to-area goal.
+Anything else that names exactly one block and one area is a block-to-area goal. The templates
+that write instructions (`TEMPLATES`, `AREA_PHRASES`, `render_instruction`) are in board_tasks;
+everything they write parses back to its goal.
 """
 
 from __future__ import annotations
@@ -36,57 +38,7 @@ from typing import TYPE_CHECKING
 if TYPE_CHECKING:  # board_tasks imports this module; the goal type is imported when parsing
     from vlmpc.envs.board_tasks import BoardGoal
 
-__all__ = ["AREA_PHRASES", "TEMPLATES", "parse_instruction", "render_instruction"]
-
-# How areas are said; the first phrase is the one `render_instruction` writes. The parser reads
-# more than these (see the module docstring); each of these must parse to its area.
-AREA_PHRASES: dict[str, tuple[str, ...]] = {
-    "top_left": ("top left corner", "top left", "upper left corner", "upper left"),
-    "top_right": ("top right corner", "top right", "upper right corner", "upper right"),
-    "bottom_left": ("bottom left corner", "bottom left", "lower left corner", "lower left"),
-    "bottom_right": ("bottom right corner", "bottom right", "lower right corner", "lower right"),
-    "top": ("top center", "top", "top middle", "top edge", "upper edge"),
-    "bottom": ("bottom center", "bottom", "bottom middle", "bottom edge", "lower edge"),
-    "center_left": ("left side", "center left", "middle left", "left", "left hand side"),
-    "center_right": ("right side", "center right", "middle right", "right", "right hand side"),
-    "center": ("center", "middle", "center of the board", "middle of the board", "centre"),
-}
-
-# Instruction templates per kind; {block}, {other} are block phrases ("red moon"), {area} an
-# area phrase. Index 0 is the canonical one.
-TEMPLATES: dict[str, tuple[str, ...]] = {
-    "block_to_area": (
-        "push the {block} to the {area}",
-        "move the {block} to the {area}",
-        "slide the {block} to the {area} of the board",
-    ),
-    "block_to_block": (
-        "push the {block} next to the {other}",
-        "move the {block} to the {other}",
-        "put the {block} beside the {other}",
-    ),
-    "separate": (
-        "separate the {block} from the {other}",
-        "pull the {block} away from the {other}",
-        "move the {block} away from the {other}",
-    ),
-    "all_to_areas": (
-        "move all blocks to different areas of the board",
-        "push every block to a different area of the board",
-    ),
-}
-
-
-def render_instruction(goal: BoardGoal, variant: int = 0) -> str:
-    """The instruction text of ``goal``, using template ``variant`` (0: canonical)."""
-    templates = TEMPLATES[goal.kind]
-    template = templates[variant % len(templates)]
-    return template.format(
-        block=goal.block.replace("_", " ") if goal.block else "",
-        other=goal.other.replace("_", " ") if goal.other else "",
-        area=AREA_PHRASES[goal.area][0] if goal.area else "",
-    )
-
+__all__ = ["parse_instruction"]
 
 # ---- vocabulary -----------------------------------------------------------------------------
 
@@ -173,7 +125,6 @@ class _Mention:
     value: str | None = None  # "red_moon" / "top_left"
     problem: str | None = None  # why it names no single block / area
     source: bool = False  # an area after "from": where a block starts
-    plural: bool = False
 
 
 @dataclass
@@ -210,10 +161,7 @@ def _block_at(tokens: list[str], i: int) -> _Mention | None:
             j, shape_word = j - 1, "crescent"
         elif j < len(tokens) and tokens[j] in _GENERIC:
             phrase = " ".join(tokens[i : j + 1])
-            return _Mention(
-                i, j + 1, phrase, problem=f"{phrase!r} gives a colour but no shape",
-                plural=tokens[j] in _PLURAL,
-            )  # fmt: skip
+            return _Mention(i, j + 1, phrase, problem=f"{phrase!r} gives a colour but no shape")
         else:
             return None
         phrase = " ".join(tokens[i : j + 1])
@@ -221,8 +169,7 @@ def _block_at(tokens: list[str], i: int) -> _Mention | None:
             return _Mention(i, j + 1, phrase, problem=f"{phrase!r}: no block is {word}")
         if shape_word in _OTHER_SHAPES:
             return _Mention(i, j + 1, phrase, problem=f"{phrase!r}: no block is a {shape_word}")
-        plural = shape_word.endswith("s") and shape_word not in ("box",)
-        return _Mention(i, j + 1, phrase, f"{word}_{_SHAPES[shape_word]}", plural=plural)
+        return _Mention(i, j + 1, phrase, f"{word}_{_SHAPES[shape_word]}")
     if word in ("crescent", "half") and i + 1 < len(tokens) and tokens[i + 1] in ("moon", "moons"):
         phrase = f"{word} {tokens[i + 1]}"  # "the crescent moon": a shape, no colour
         return _Mention(i, i + 2, phrase, problem=f"{phrase!r} gives a shape but no colour")
@@ -232,10 +179,7 @@ def _block_at(tokens: list[str], i: int) -> _Mention | None:
             before in _VERTICAL or before in _HORIZONTAL or before in _MIDDLE
         ):
             return None  # "the top left square": a place, read as an area
-        return _Mention(
-            i, i + 1, word, problem=f"{word!r} gives a shape but no colour",
-            plural=word.endswith("s"),
-        )  # fmt: skip
+        return _Mention(i, i + 1, word, problem=f"{word!r} gives a shape but no colour")
     return None
 
 
@@ -244,8 +188,7 @@ def _area_at(tokens: list[str], i: int) -> _Mention | None:
     j = i
     vertical: str | None = None
     horizontal: str | None = None
-    middle = 0
-    words = 0
+    middle, words = 0, 0
     while j < len(tokens):
         w = tokens[j]
         if w in _VERTICAL and vertical is None:
@@ -282,33 +225,14 @@ def _area_at(tokens: list[str], i: int) -> _Mention | None:
         elif noun is None:
             return None  # "left of the blue cube", "on top of": relations, read with the blocks
     text = " ".join(tokens[i:j])
-    if middle and vertical is None and horizontal is None:
-        vertical, horizontal = "center", "center"
-    elif middle and vertical is None:
-        vertical = "center"
-    elif middle and horizontal is None:
-        horizontal = "center"
-    if noun in ("corner", "corners") and (
-        vertical in (None, "center") or horizontal in (None, "center")
-    ):
+    # a part not said is the middle: "top" is the top centre, "left" the centre left
+    v, h = vertical or "center", horizontal or "center"
+    if noun in ("corner", "corners") and "center" in (v, h):
         return _Mention(i, j, text, problem=f"{text!r} is no single corner")
-    area = {
-        ("top", None): "top",
-        ("top", "center"): "top",
-        ("bottom", None): "bottom",
-        ("bottom", "center"): "bottom",
-        ("center", "center"): "center",
-        (None, "left"): "center_left",
-        ("center", "left"): "center_left",
-        (None, "right"): "center_right",
-        ("center", "right"): "center_right",
-        ("top", "left"): "top_left",
-        ("top", "right"): "top_right",
-        ("bottom", "left"): "bottom_left",
-        ("bottom", "right"): "bottom_right",
-    }.get((vertical, horizontal))
-    if area is None:
-        return _Mention(i, j, text, problem=f"{text!r} is no area of the board")
+    if v == "center":
+        area = "center" if h == "center" else f"center_{h}"
+    else:
+        area = v if h == "center" else f"{v}_{h}"
     source = (i > 0 and tokens[i - 1] == "from") or (i > 1 and tokens[i - 2 : i] == ["from", "the"])
     return _Mention(i, j, text, area, source=source)
 

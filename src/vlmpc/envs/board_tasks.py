@@ -1,4 +1,7 @@
-"""Tasks of the block board: goals, success tests, sub-goals (instructions: board_instructions).
+"""Tasks of the block board: goals, instruction templates, success tests, sub-goals.
+
+The parser of instructions is `vlmpc.envs.board_instructions` (`parse_instruction`, importable
+from here too).
 
 Four task kinds (``BoardGoal.kind``):
 
@@ -28,6 +31,9 @@ from dataclasses import dataclass
 
 import numpy as np
 
+# The parser imports this module's goal type only when it parses, so this import is no cycle;
+# `parse_instruction` stays importable from here.
+from vlmpc.envs.board_instructions import parse_instruction
 from vlmpc.envs.board_scene import BOARD_X, BOARD_Y
 
 __all__ = [
@@ -85,6 +91,45 @@ SEPARATE_START_GAP = 0.02
 TASK_KINDS: tuple[str, ...] = ("block_to_area", "block_to_block", "separate", "all_to_areas")
 
 
+# How areas are said; the first phrase is the one `render_instruction` writes. The parser
+# (board_instructions) reads more than these; each of these must parse to its area.
+AREA_PHRASES: dict[str, tuple[str, ...]] = {
+    "top_left": ("top left corner", "top left", "upper left corner", "upper left"),
+    "top_right": ("top right corner", "top right", "upper right corner", "upper right"),
+    "bottom_left": ("bottom left corner", "bottom left", "lower left corner", "lower left"),
+    "bottom_right": ("bottom right corner", "bottom right", "lower right corner", "lower right"),
+    "top": ("top center", "top", "top middle", "top edge", "upper edge"),
+    "bottom": ("bottom center", "bottom", "bottom middle", "bottom edge", "lower edge"),
+    "center_left": ("left side", "center left", "middle left", "left", "left hand side"),
+    "center_right": ("right side", "center right", "middle right", "right", "right hand side"),
+    "center": ("center", "middle", "center of the board", "middle of the board", "centre"),
+}
+
+# Instruction templates per kind; {block}, {other} are block phrases ("red moon"), {area} an
+# area phrase. Index 0 is the canonical one.
+TEMPLATES: dict[str, tuple[str, ...]] = {
+    "block_to_area": (
+        "push the {block} to the {area}",
+        "move the {block} to the {area}",
+        "slide the {block} to the {area} of the board",
+    ),
+    "block_to_block": (
+        "push the {block} next to the {other}",
+        "move the {block} to the {other}",
+        "put the {block} beside the {other}",
+    ),
+    "separate": (
+        "separate the {block} from the {other}",
+        "pull the {block} away from the {other}",
+        "move the {block} away from the {other}",
+    ),
+    "all_to_areas": (
+        "move all blocks to different areas of the board",
+        "push every block to a different area of the board",
+    ),
+}
+
+
 @dataclass(frozen=True)
 class BoardGoal:
     """A structured goal, as parsed from an instruction.
@@ -140,8 +185,17 @@ def area_radius(area: str) -> float:
     return CENTER_RADIUS if area == "center" else AREA_RADIUS
 
 
-# The instruction templates, the parser and its vocabulary live in board_instructions (imported
-# at the end: it builds the goals defined here); their names stay importable from this module.
+def render_instruction(goal: BoardGoal, variant: int = 0) -> str:
+    """The instruction text of ``goal``, using template ``variant`` (0: canonical)."""
+    templates = TEMPLATES[goal.kind]
+    template = templates[variant % len(templates)]
+    return template.format(
+        block=goal.block.replace("_", " ") if goal.block else "",
+        other=goal.other.replace("_", " ") if goal.other else "",
+        area=AREA_PHRASES[goal.area][0] if goal.area else "",
+    )
+
+
 # ---- sampling, success, reward --------------------------------------------------------------
 
 
@@ -303,11 +357,3 @@ def subgoals(
     pick = next((i for i, d in enumerate(dists) if d >= SEPARATE_DISTANCE + 0.02), None)
     target = candidates[int(np.argmax(dists)) if pick is None else pick]
     return [Subgoal(goal.block, (float(target[0]), float(target[1])), 0.03, ok)]
-
-
-from vlmpc.envs.board_instructions import (  # noqa: E402  (after BoardGoal: see above)
-    AREA_PHRASES,
-    TEMPLATES,
-    parse_instruction,
-    render_instruction,
-)
