@@ -271,3 +271,34 @@ def test_privileged_information_for_the_oracle(envs):
     assert prop.target == "towel" and prop.gripper == 0 and not prop.done
     loc = oracle.localize(obs, task)
     assert loc.subgoal is not None and loc.interference_names == ("bottle",)
+
+
+def test_instructions_are_checked():
+    from vlmpc.envs.ur5_tasks import task_for_instruction
+
+    assert task_for_instruction("  Switch the lamp ON ") == "turn_on_lamp"
+    with pytest.raises(ValueError, match="valid ones are grasp_towel: grasp the towel"):
+        task_for_instruction("fold the towel")
+    with pytest.raises(ValueError, match="another task"):
+        UR5TableEnv("grasp_towel", instruction="turn on the lamp")
+    env = UR5TableEnv("grasp_towel", instruction="pick up the towel")
+    assert env.reset(seed=3).privileged["instruction"] == "pick up the towel"
+    env.close()
+
+
+def test_the_world_is_registered():
+    worlds = pytest.importorskip("vlmpc.worlds")
+    spec = worlds.get_world("ur5_table")
+    assert spec.tasks == TASKS and spec.action_space is TOOL_SPACE and spec.max_steps == 60
+    assert set(spec.oracle) == set(TASKS)
+    build = spec.build(worlds.WorldRequest(task="turn_on_lamp", instance=10))
+    assert build.details["tablecloth"] == tablecloth_for_trial(10)
+    assert build.task.goal_image.shape == (64, 64, 3)
+    obs = build.env.reset(state=build.start)
+    copy = spec.copy(build.env)
+    copy.set_state(build.env.get_state())
+    assert np.array_equal(copy.observe().image, obs.image)
+    with pytest.raises(ValueError, match="instance"):
+        spec.build(worlds.WorldRequest(task="turn_on_lamp", instance=30))
+    with pytest.raises(ValueError, match="image-size"):
+        spec.validate(worlds.WorldRequest(task="turn_on_lamp", image_size=96))

@@ -66,10 +66,10 @@ def speed() -> None:
         a = _physics_cost(OBJECTS[task], 0.002, 50, "articulated")
         b = _physics_cost(OBJECTS[task], 0.004, 25, "articulated")
         print(f"  {task:13s} {1e3 * a:7.2f} | {1e3 * b:7.2f}")
-    for towel in ("articulated", "flex"):
-        a = _physics_cost(("towel",), 0.002, 50, towel)
-        b = _physics_cost(("towel",), 0.004, 25, towel)
-        print(f"  towel alone, {towel:11s} {1e3 * a:7.2f} | {1e3 * b:7.2f}")
+    for task in ("grasp_towel", "wipe_water"):
+        a = _physics_cost(OBJECTS[task], 0.002, 50, "flex")
+        b = _physics_cost(OBJECTS[task], 0.004, 25, "flex")
+        print(f"  {task:13s} {1e3 * a:7.2f} | {1e3 * b:7.2f}   (flex towel, 9x8 vertices)")
     print("env step (ms; physics + IK, render + boxes), solver actions, 40 steps of put_banana:")
     settings = {
         "default (2 ms x 50, shadows, 4x MSAA)": dict(

@@ -76,6 +76,7 @@ from vlmpc.envs.ur5_tasks import (
     instructions,
     sample_layout,
     tablecloth_for_trial,
+    task_for_instruction,
 )
 from vlmpc.robots.tool_space import METRES_PER_UNIT, TOOL_SPACE
 from vlmpc.types import Box, Observation, Task
@@ -147,6 +148,8 @@ class UR5TableEnv:
         if not 32 <= image_size <= 512:
             raise ValueError(f"image_size must be in [32, 512], got {image_size}")
         check_tablecloth(tablecloth)
+        if instruction is not None and task_for_instruction(instruction) != task:
+            raise ValueError(f"instruction {instruction!r} asks for another task than {task}")
         if not (0.0005 <= timestep <= 0.01 and 5 <= substeps <= 200):
             raise ValueError("timestep must be in [0.0005, 0.01] s and substeps in [5, 200]")
         self.image_size = image_size

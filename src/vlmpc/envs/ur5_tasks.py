@@ -36,6 +36,7 @@ __all__ = [
     "instructions",
     "sample_layout",
     "tablecloth_for_trial",
+    "task_for_instruction",
 ]
 
 TASKS: tuple[str, ...] = ("grasp_towel", "put_banana", "turn_on_lamp", "wipe_water")
@@ -143,3 +144,17 @@ def sample_layout(task: str, rng: np.random.Generator) -> tuple[dict[str, np.nda
         if ok:
             return poses, rejected
         rejected += 1
+
+
+def task_for_instruction(text: str) -> str:
+    """The task whose paraphrases include ``text`` (case and surrounding spaces ignored).
+
+    Raises:
+        ValueError: one line listing the instructions this world understands.
+    """
+    key = " ".join(text.lower().split()).rstrip(".")
+    for task, options in TEMPLATES.items():
+        if key in options:
+            return task
+    known = "; ".join(f"{t}: " + " | ".join(o) for t, o in TEMPLATES.items())
+    raise ValueError(f"unknown ur5_table instruction {text!r}; valid ones are {known}")
