@@ -43,8 +43,8 @@ else
   else
     $VPY -m pip install -q "$TORCH_SPEC"
   fi
-  # Not editable: nothing is written into the work tree's source folders.
-  $VPY -m pip install -q '.[all]'
+  # Editable, as setup.sh installs it: a regular install would leave a build/ folder behind.
+  $VPY -m pip install -q -e '.[all]'
 fi
 
 {
