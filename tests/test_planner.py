@@ -83,6 +83,39 @@ def test_a_fixed_subgoal_is_not_tracked() -> None:
     assert np.ptp(res.tracked_boxes[:, :, 0, 0]) > 0  # the end effector is still tracked
 
 
+class _PlaceVLM(ToyOracleVLM):
+    def localize(self, obs: Observation, task: Task) -> Localization:
+        loc = super().localize(obs, task)
+        return replace(loc, subgoal=Box(1, 1, 5, 5), subgoal_fixed=True)
+
+
+@pytest.mark.parametrize(
+    ("method", "cap", "fixed", "expected"),
+    [
+        ("vlmpc", None, True, 0.5),  # off by default: φ_D's answer
+        ("vlmpc", 0.0, True, 0.0),  # a place: capped
+        ("vlmpc", 0.0, False, 0.5),  # the entity itself: φ_D's answer
+        ("vlmpc-rs", 0.0, True, 0.0),  # rs changes μ_VLM only, the cost stays VLMPC's
+        ("vlmpc-pd", 0.0, True, 1.0),  # pd is w_D = 1 by definition
+    ],
+)
+def test_place_pixel_weight_caps_w_d_only_at_a_place(
+    method: str, cap: float | None, fixed: bool, expected: float
+) -> None:
+    env = ToyPointEnv(with_obstacle=True)
+    obs = env.reset(seed=0)
+    cfg = PlannerConfig(method=method, sampling=SAMPLING, place_pixel_weight=cap)  # type: ignore[arg-type]
+    vlm = _PlaceVLM(w_pixel=0.5) if fixed else ToyOracleVLM(w_pixel=0.5)
+    planner = build_planner(cfg, vlm, ToyPredictor(env), env.action_space)
+    res, _ = _plan(planner, obs, env.goal_task())
+    assert res.w_pixel == expected
+    if expected == 0.0:
+        assert np.all(np.isnan(res.pixel_cost))  # a zero weight computes no pixel cost
+        assert any("capped" in n for n in res.notes)
+    with pytest.raises(ValueError, match="place_pixel_weight"):
+        PlannerConfig(place_pixel_weight=1.5)
+
+
 def test_best_is_not_sample_zero() -> None:
     """Guards the authors' release bug (warm start from sample 0): over seeds n* varies."""
     _, obs, _, planner, task = _setup()

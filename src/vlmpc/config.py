@@ -258,6 +258,11 @@ class PlannerConfig:
         mppi_gamma: γ, MPPI inverse temperature: weights ∝ exp(−γ·(C − min C)) ("vp2-mppi").
         rs_drop_mu_sub: for "vlmpc-rs", also set μ_sub = 0, i.e. μ_t = 0 as the paper words its
             random-sampling ablation (Sec. IV-E); default False keeps μ_sub (μ_VLM = 0 only).
+        place_pixel_weight: cap on w_D while φ_C marks the sub-goal as a fixed place (an
+            intermediate waypoint, `Localization.subgoal_fixed`): the goal image shows the
+            task's end, not the place, so its pixel cost pulls the arm past the waypoint.
+            None: φ_D's answer is used as it is (the paper's rule). Not applied to "vlmpc-pd"
+            (w_D = 1 by definition; φ_C is not asked).
     """
 
     method: Method = "vlmpc"
@@ -266,9 +271,16 @@ class PlannerConfig:
     cost: CostConfig = field(default_factory=CostConfig)
     mppi_gamma: float = 0.05
     rs_drop_mu_sub: bool = False
+    place_pixel_weight: float | None = None
 
     def __post_init__(self) -> None:
         _check(self.method in METHODS, "PlannerConfig.method", f"one of {METHODS}", self.method)
+        _check(
+            self.place_pixel_weight is None or 0.0 <= self.place_pixel_weight <= 1.0,
+            "PlannerConfig.place_pixel_weight",
+            "None or in [0, 1]",
+            self.place_pixel_weight,
+        )
         _check(
             math.isfinite(self.mppi_gamma) and self.mppi_gamma > 0,
             "PlannerConfig.mppi_gamma (γ)",

@@ -12,7 +12,9 @@ Ablations (``PlannerConfig.method``), each changing exactly one thing:
 - "vlmpc-pd": w_D = 1 (pixel cost only; φ_D and φ_C are not asked; needs a goal image).
 - "vlmpc-vs": w_D = 0 (VLM-assisted cost only; φ_D is not asked).
 
-A sub-cost is computed only when its weight is positive. Fallbacks: no goal image → w_D = 0; no
+With ``PlannerConfig.place_pixel_weight`` set, w_D is capped at that value while φ_C's sub-goal
+is a fixed place (an intermediate waypoint the goal image does not show). A sub-cost is computed
+only when its weight is positive. Fallbacks: no goal image → w_D = 0; no
 end-effector or sub-goal box while w_D < 1 → w_D = 1 if a goal image exists; with no usable cost
 at all the sample nearest μ_t is executed. Each is recorded in ``PlanResult.notes``.
 
@@ -26,8 +28,6 @@ executes the first action of the weighted mean and asks no VLM. Its μ_sub is th
 
 from __future__ import annotations
 
-import logging
-import time
 from typing import Protocol, runtime_checkable
 
 import numpy as np
@@ -35,6 +35,7 @@ import torch
 
 from vlmpc.config import PlannerConfig
 from vlmpc.cost import HierarchicalCost, KnowledgeTerms, squared_pixel_cost
+from vlmpc.planner_parts import AllSamplesInvalidError, Clock, report_invalid, rollout
 from vlmpc.prediction.predictor import Predictor
 from vlmpc.sampling import GaussianSampler, mean_pool_remaining
 from vlmpc.tracking import (
@@ -44,7 +45,7 @@ from vlmpc.tracking import (
     insert_fixed_box,
     localization_boxes,
 )
-from vlmpc.types import ActionSpace, Box, Localization, Observation, PlanResult, Task, check_image
+from vlmpc.types import ActionSpace, Box, Localization, Observation, PlanResult, Task
 from vlmpc.vlm.base import VLM
 
 __all__ = [
@@ -54,12 +55,6 @@ __all__ = [
     "VLMPCPlanner",
     "build_planner",
 ]
-
-log = logging.getLogger(__name__)
-
-
-class AllSamplesInvalidError(RuntimeError):
-    """Every candidate of a step had a non-finite prediction or cost."""
 
 
 @runtime_checkable
@@ -91,64 +86,6 @@ class Planner(Protocol):
             the PlanResult and the next carried state.
         """
         ...
-
-
-class _Clock:
-    """Accumulates seconds per stage."""
-
-    def __init__(self) -> None:
-        self.timings: dict[str, float] = {}
-        self._start = 0.0
-
-    def start(self) -> None:
-        self._start = time.perf_counter()
-
-    def stop(self, stage: str) -> None:
-        self.timings[stage] = self.timings.get(stage, 0.0) + time.perf_counter() - self._start
-
-
-def _rollout(
-    predictor: Predictor,
-    obs: Observation,
-    prev_image: np.ndarray,
-    past_actions: np.ndarray,
-    samples: np.ndarray,
-    action_space: ActionSpace,
-) -> tuple[torch.Tensor, np.ndarray]:
-    """V_t (N, T, 3, H, W) and its per-sample validity (N,) bool (all frames finite)."""
-    check_image(prev_image, "prev_image")
-    past = np.asarray(past_actions, dtype=np.float64)
-    if past.shape != (2, action_space.dim):
-        raise ValueError(f"past_actions must have shape (2, {action_space.dim}), got {past.shape}")
-    context = np.stack([prev_image, obs.image])  # (2, H, W, 3)
-    videos = predictor.rollout(context, past, samples)
-    n, t = samples.shape[:2]
-    if (
-        not isinstance(videos, torch.Tensor)
-        or videos.ndim != 5
-        or tuple(videos.shape[:3]) != (n, t, 3)
-    ):
-        shape = tuple(videos.shape) if isinstance(videos, torch.Tensor) else type(videos).__name__
-        raise ValueError(f"predictor.rollout must return ({n}, {t}, 3, H, W) videos, got {shape}")
-    valid = torch.isfinite(videos).flatten(1).all(dim=1).cpu().numpy()
-    return videos, valid
-
-
-def _report_invalid(valid: np.ndarray, notes: list[str]) -> None:
-    bad = np.flatnonzero(~valid)
-    if bad.size == 0:
-        return
-    msg = (
-        f"discarded {bad.size}/{valid.size} samples with non-finite predictions or costs: "
-        f"{bad[:10].tolist()}"
-    )
-    log.warning(msg)
-    notes.append(msg)
-    if bad.size == valid.size:
-        raise AllSamplesInvalidError(
-            f"all {valid.size} samples are invalid (non-finite predicted videos or costs); "
-            "check the predictor's output"
-        )
 
 
 class VLMPCPlanner:
@@ -217,7 +154,7 @@ class VLMPCPlanner:
         mu_sub: np.ndarray,
         rng: np.random.Generator,
     ) -> tuple[PlanResult, np.ndarray]:
-        clock = _Clock()
+        clock = Clock()
         notes: list[str] = []
         fallbacks: list[str] = []
         space = self.action_space
@@ -248,6 +185,10 @@ class VLMPCPlanner:
             try:
                 boxes, names = localization_boxes(loc)
                 subgoal_fixed = loc.subgoal_fixed
+                cap = self.config.place_pixel_weight
+                if subgoal_fixed and cap is not None and w_pixel > cap:
+                    w_pixel = cap
+                    notes.append(f"sub-goal is a place: w_D capped at {cap}")
             except ValueError as err:
                 if task.goal_image is not None:
                     w_pixel = 1.0
@@ -264,9 +205,9 @@ class VLMPCPlanner:
 
         # V_t: one batched rollout of all N sequences (eqs. 5–7).
         clock.start()
-        videos, valid = _rollout(self.predictor, obs, prev_image, past_actions, samples, space)
+        videos, valid = rollout(self.predictor, obs, prev_image, past_actions, samples, space)
         clock.stop("prediction")
-        _report_invalid(valid, notes)
+        report_invalid(valid, notes)
 
         # Track e, s, I through every predicted video (eq. 11).
         clock.start()
@@ -295,7 +236,7 @@ class VLMPCPlanner:
             breakdown = self.cost.combine(pixel, terms, w_pixel, valid)
             total = breakdown.total
         clock.stop("cost")
-        _report_invalid(breakdown.valid, notes)
+        report_invalid(breakdown.valid, notes)
 
         # n* = argmin C; execute S_t[n*, 0]; μ_sub ← mean of S_t[n*, 1:] (the best sequence).
         chosen = int(np.argmin(total))
@@ -363,7 +304,7 @@ class MPPIPlanner:
     ) -> tuple[PlanResult, np.ndarray]:
         if task.goal_image is None:
             raise ValueError("method 'vp2-mppi' needs a task with a goal_image")
-        clock = _Clock()
+        clock = Clock()
         notes: list[str] = []
         space, horizon = self.action_space, self.sampler.config.horizon
         mean = np.asarray(mu_sub, dtype=np.float64)
@@ -375,14 +316,14 @@ class MPPIPlanner:
         samples = self.sampler.sample(mean, rng, binarise=False)  # (N, T, A)
         clock.stop("sampling")
         clock.start()
-        videos, valid = _rollout(self.predictor, obs, prev_image, past_actions, samples, space)
+        videos, valid = rollout(self.predictor, obs, prev_image, past_actions, samples, space)
         clock.stop("prediction")
-        _report_invalid(valid, notes)
+        report_invalid(valid, notes)
         clock.start()
         with torch.no_grad():
             cost = squared_pixel_cost(videos, task.goal_image).cpu().numpy().astype(np.float64)
         valid = valid & np.isfinite(cost)
-        _report_invalid(valid, notes)
+        report_invalid(valid, notes)
         total = np.where(valid, cost, np.inf)
         weights = np.where(
             valid, np.exp(-self.config.mppi_gamma * (total - total[valid].min())), 0.0
