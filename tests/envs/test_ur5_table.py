@@ -39,7 +39,7 @@ def test_ik_reaches_targets_pointing_down(envs, target):
     q, err = env.ik(np.array(target), env.data.ctrl[:6].copy(), iters=80)
     assert err < 1e-4
     assert np.allclose(env.fk(q), target, atol=1e-4)
-    rot = env._ik_data.site_xmat[env._tcp].reshape(3, 3)
+    rot = env._ik.tool_rotation()
     assert rot[2, 2] == pytest.approx(-1.0, abs=1e-3)  # tool axis straight down
     assert env.reachable(np.array(target))
     assert not env.reachable(np.array([1.2, 0.0, 0.02]))

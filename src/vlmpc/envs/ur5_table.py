@@ -29,13 +29,9 @@ A non-finite physics state (or MuJoCo's bad-acceleration reset) ends the episode
 every later one return ``success=False`` with ``info["unstable"] = info["done"] = True``, the
 world restored to its last finite state; ``reset`` clears it.
 
-``Observation.privileged`` (oracle VLM, metres in the world frame; boxes in pixels of
-``obs.image``): "world" = "ur5_table", "task", "instruction", "tablecloth", "positions"
-(objects, "switch", "bulb", "end_effector", "tool_target" and the scripted solver's
-"subgoal_next"), "subgoal_object" (entity boxed as s_t), "subgoal_grip" (0 open, 1 closed),
-"subgoal_fixed" (the sub-goal is a place), "subgoal_label", "interference" (("bottle",) in
-wipe_water), "attached", "lamp_on", "wiped_fraction", "boxes" (segmentation: visible pixels;
-entities "end_effector" and the task's objects) and "success".
+``Observation.privileged`` (for the oracle VLM) holds the scripted solver's waypoint, grip and
+sub-goal, the interference objects, segmentation boxes and "success"; the keys are listed in
+`ur5_view`. The oracle's table for the four tasks is `ORACLE_GUIDES` (from `ur5_solvers`).
 """
 
 from __future__ import annotations
@@ -50,6 +46,7 @@ import mujoco as mj
 import numpy as np
 
 from vlmpc.envs.base import StepOutcome
+from vlmpc.envs.ur5_kinematics import Q_SEED, DlsIK
 from vlmpc.envs.ur5_scene import (
     BOWL_INNER_RADIUS,
     BOWL_WALL_TOP,
@@ -62,7 +59,7 @@ from vlmpc.envs.ur5_scene import (
     WATER_GRID,
     build_mjcf,
 )
-from vlmpc.envs.ur5_solvers import ORACLE_GUIDES, plan
+from vlmpc.envs.ur5_solvers import ORACLE_GUIDES
 from vlmpc.envs.ur5_tasks import (
     BOTTLE_MAX_TILT_DEG,
     BULB_MIN_PIXELS,
@@ -78,6 +75,7 @@ from vlmpc.envs.ur5_tasks import (
     tablecloth_for_trial,
     task_for_instruction,
 )
+from vlmpc.envs.ur5_view import Frames, geoms_by_entity, privileged_info, segmentation_boxes
 from vlmpc.robots.tool_space import METRES_PER_UNIT, TOOL_SPACE
 from vlmpc.types import Box, Observation, Task
 
@@ -100,8 +98,6 @@ TOOL_LO = np.array([0.25, -0.40, 0.012])
 TOOL_HI = np.array([0.85, 0.40, 0.40])
 GRASPABLE = ("banana", "towel")
 GRASP_ZONE = np.array([0.03, FINGER_CLOSED + FINGER_OPEN, 0.03])  # |x|, |y|, |z| in the hand
-DOWN = np.array([[1.0, 0.0, 0.0], [0.0, -1.0, 0.0], [0.0, 0.0, -1.0]])  # tool frame, world
-Q_SEED = np.array([0.0, -1.2, 1.8, -2.2, -1.5708, -1.5708])
 REACH_TOL = 0.002  # m: IK residual above which a pose counts as unreachable
 N_CELLS = WATER_GRID * WATER_GRID
 EXTRA = 3 + 1 + 1 + 7 + 1 + 1 + 2 + N_CELLS
@@ -160,10 +156,9 @@ class UR5TableEnv:
         )
         self.model = mj.MjModel.from_xml_string(xml)
         self.data = mj.MjData(self.model)
-        self._ik_data = mj.MjData(self.model)
+        self._ik = DlsIK(self.model)
         m = self.model
-        self._arm_q = np.array([m.joint(f"j{i}").qposadr[0] for i in range(1, 7)])
-        self._arm_v = np.array([m.joint(f"j{i}").dofadr[0] for i in range(1, 7)])
+        self._arm_q = self._ik.arm_q
         self._finger_q = np.array([m.joint(f"finger_{s}").qposadr[0] for s in ("left", "right")])
         self._tcp = m.site("tcp").id
         self._switch = int(m.joint("switch").qposadr[0]) if "lamp" in self.objects else -1
@@ -172,7 +167,7 @@ class UR5TableEnv:
             for o in self.objects
             if o != "water"
         }
-        self._body_geoms = self._geoms_by_entity()
+        self._entities = geoms_by_entity(m, self.objects)
         self._towel_geoms = np.array(
             [g for g in range(m.ngeom) if (m.geom(g).name or "").startswith("towel")], dtype=int
         )
@@ -184,7 +179,7 @@ class UR5TableEnv:
         )
         self._cell_rgba = m.geom_rgba[self._cells].copy() if self._cells.size else None
         self._state_spec = mj.mjtState.mjSTATE_INTEGRATION | mj.mjtState.mjSTATE_WARMSTART
-        self._renderers: dict[tuple[Any, ...], mj.Renderer] = {}
+        self._frames = Frames(m)
         self.render_enabled = True  # False: black frames (solvers, checks that need no pixels)
         self.with_boxes = boxes
         self._fixed_text = instruction
@@ -278,40 +273,13 @@ class UR5TableEnv:
 
     # -- kinematics --------------------------------------------------------------------------
     def ik(self, target: np.ndarray, seed: np.ndarray, iters: int = 40) -> tuple[np.ndarray, float]:
-        """Joint angles (6,) putting the tcp at ``target`` (3,) pointing down, and the residual (m).
-
-        Damped least squares on the site Jacobian (position and orientation), from ``seed``.
-        """
-        m, d = self.model, self._ik_data
-        jp, jr = np.zeros((3, m.nv)), np.zeros((3, m.nv))
-        q = np.array(seed, dtype=np.float64)
-        err = np.inf
-        for _ in range(iters):
-            d.qpos[self._arm_q] = q
-            mj.mj_kinematics(m, d)
-            mj.mj_comPos(m, d)
-            ep = target - d.site_xpos[self._tcp]
-            rot = d.site_xmat[self._tcp].reshape(3, 3)
-            er = 0.5 * (
-                np.cross(rot[:, 0], DOWN[:, 0])
-                + np.cross(rot[:, 1], DOWN[:, 1])
-                + np.cross(rot[:, 2], DOWN[:, 2])
-            )
-            err = float(np.linalg.norm(ep))
-            if err < 1e-5 and np.linalg.norm(er) < 1e-4:
-                break
-            mj.mj_jacSite(m, d, jp, jr, self._tcp)
-            jac = np.vstack([jp, jr])[:, self._arm_v]
-            e = np.concatenate([np.clip(ep, -0.1, 0.1), er])
-            q = q + jac.T @ np.linalg.solve(jac @ jac.T + 1e-4 * np.eye(6), e)
-        return q, err
+        """Joint angles (6,) putting the tcp at ``target`` (3,) pointing down, and the residual
+        (m), from ``seed`` (6,) (`ur5_kinematics.DlsIK`)."""
+        return self._ik.solve(np.asarray(target, dtype=np.float64), seed, iters)
 
     def fk(self, q: np.ndarray) -> np.ndarray:
         """The tcp position (3,) at joint angles ``q`` (6,)."""
-        d = self._ik_data
-        d.qpos[self._arm_q] = q
-        mj.mj_kinematics(self.model, d)
-        return d.site_xpos[self._tcp].copy()
+        return self._ik.fk(q)
 
     def reachable(self, point: np.ndarray) -> bool:
         """Whether the tool reaches ``point`` (3,) pointing down: inside the workspace box
@@ -569,34 +537,20 @@ class UR5TableEnv:
         if np.any(hit & ~self.wiped):
             self._set_wiped(self.wiped | hit)
 
-    # -- frames and privileged information (see `ur5_view`) -----------------------------------
-    def _geoms_by_entity(self) -> dict[str, np.ndarray]:
-        return geoms_by_entity(self.model, self.objects)
-
-    def _renderer(self, height: int, width: int, segmentation: bool = False) -> mj.Renderer:
-        key = (height, width, segmentation)
-        if key not in self._renderers:
-            r = mj.Renderer(self.model, height, width)
-            if segmentation:
-                r.enable_segmentation_rendering()
-            self._renderers[key] = r
-        return self._renderers[key]
+    # -- frames and privileged information (`ur5_view`) ---------------------------------------
+    def held(self) -> str | None:
+        """The name of the held object, or None."""
+        return GRASPABLE[self.attached] if self.attached >= 0 else None
 
     def _segmentation(self, size: tuple[int, int]) -> np.ndarray:
-        """(H, W) geom id of every pixel of the front camera, −1 where no geom is seen."""
-        r = self._renderer(size[0], size[1], segmentation=True)
-        r.update_scene(self.data, "front")
-        seg = r.render()
-        return np.where(seg[..., 1] == int(mj.mjtObj.mjOBJ_GEOM), seg[..., 0], -1)
+        return self._frames.geom_ids(self.data, size[0])
 
     def render(self, size: int | None = None) -> np.ndarray:
         """An RGB frame of the front camera, uint8 (S, S, 3); S defaults to ``image_size``."""
         s = self.image_size if size is None else size
         if not 16 <= s <= 640:
             raise ValueError(f"frame size must be in [16, 640], got {s}")
-        r = self._renderer(s, s)
-        r.update_scene(self.data, "front")
-        return r.render().copy()
+        return self._frames.rgb(self.data, s)
 
     def render_view(self, size: int = 256) -> np.ndarray:
         """A larger frame for videos, uint8 (size, size, 3)."""
@@ -604,37 +558,11 @@ class UR5TableEnv:
 
     def boxes(self) -> dict[str, Box]:
         """Boxes (xyxy pixels of the observation) of the visible entities, from segmentation."""
-        return segmentation_boxes(self._segmentation((self.image_size,) * 2), self._body_geoms)
+        return segmentation_boxes(self._frames.geom_ids(self.data, self.image_size), self._entities)
 
     def privileged(self) -> dict[str, Any]:
-        """Simulator knowledge for the oracle VLM (see the module docstring)."""
-        positions = self.positions()
-        p = plan(self.task, self)
-        positions["tool_target"] = self.tool_target.copy()
-        positions["subgoal_next"] = p.next.copy()
-        if "water" in self.objects:
-            positions["water"] = self.data.xpos[self.model.body("water").id].copy()
-        priv: dict[str, Any] = {
-            "world": "ur5_table",
-            "task": self.task,
-            "instruction": self.instruction,
-            "tablecloth": self.tablecloth,
-            "positions": positions,
-            "subgoal_object": p.entity,
-            "subgoal_grip": p.grip,
-            "subgoal_fixed": p.fixed,
-            "subgoal_label": p.label,
-            "interference": ("bottle",) if "bottle" in self.objects else (),
-            "attached": GRASPABLE[self.attached] if self.attached >= 0 else None,
-            "grip_open": self.grip_open,
-            "lamp_on": self.lamp_on,
-            "wiped_fraction": self.wiped_fraction(),
-            "unstable": self.failed,
-            "success": self.is_success(),
-        }
-        if self.with_boxes:
-            priv["boxes"] = self.boxes()
-        return priv
+        """Simulator knowledge for the oracle VLM (keys in `ur5_view`)."""
+        return privileged_info(self)
 
     def observe(self) -> Observation:
         t0 = time.perf_counter()
@@ -649,41 +577,10 @@ class UR5TableEnv:
         return Observation(image=image, state=self.get_state(), step=self.steps, privileged=priv)
 
     def close(self) -> None:
-        for r in self._renderers.values():
-            r.close()
-        self._renderers = {}
+        self._frames.close()
 
     def __enter__(self) -> UR5TableEnv:
         return self
 
     def __exit__(self, *exc: object) -> None:
         self.close()
-
-
-def geoms_by_entity(model: mj.MjModel, objects: tuple[str, ...]) -> dict[str, np.ndarray]:
-    """Geom ids per boxed entity: each object's body subtree and "end_effector" (the hand)."""
-    parent = model.body_parentid
-
-    def under(body: int, root: int) -> bool:
-        while body > 0:
-            if body == root:
-                return True
-            body = int(parent[body])
-        return False
-
-    out: dict[str, np.ndarray] = {}
-    for name in (*objects, "end_effector"):
-        root = model.body("hand" if name == "end_effector" else name).id
-        ids = [g for g in range(model.ngeom) if under(int(model.geom_bodyid[g]), root)]
-        out[name] = np.array(ids, dtype=int)
-    return out
-
-
-def segmentation_boxes(ids: np.ndarray, entities: dict[str, np.ndarray]) -> dict[str, Box]:
-    """Boxes of every entity with visible pixels in the (H, W) geom-id image ``ids``."""
-    out: dict[str, Box] = {}
-    for name, geoms in entities.items():
-        rows, cols = np.nonzero(np.isin(ids, geoms))
-        if rows.size:
-            out[name] = Box(cols.min(), rows.min(), cols.max() + 1.0, rows.max() + 1.0)
-    return out
