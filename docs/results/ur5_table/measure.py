@@ -22,6 +22,8 @@ from vlmpc.envs.ur5_scene import OBJECTS, TABLECLOTHS, build_mjcf
 from vlmpc.envs.ur5_solvers import run_solver
 from vlmpc.envs.ur5_table import EPISODE_STEPS, TASKS, UR5TableEnv, tablecloth_for_trial
 
+REPEATS = 5
+
 
 def rates(trials: int = 30) -> None:
     """Scripted-solver success on seeds 0..trials-1 (tablecloth of trial j), render off."""
@@ -52,11 +54,13 @@ def _physics_cost(objects: tuple[str, ...], timestep: float, substeps: int, towe
     data = mj.MjData(model)
     for _ in range(substeps):
         mj.mj_step(model, data)
-    n = 20
-    t0 = time.perf_counter()
-    for _ in range(n * substeps):
-        mj.mj_step(model, data)
-    return (time.perf_counter() - t0) / n
+    n, best = 20, np.inf
+    for _ in range(REPEATS):  # the least of a few runs: the CPUs are shared with other work
+        t0 = time.perf_counter()
+        for _ in range(n * substeps):
+            mj.mj_step(model, data)
+        best = min(best, (time.perf_counter() - t0) / n)
+    return best
 
 
 def speed() -> None:
@@ -70,7 +74,10 @@ def speed() -> None:
         a = _physics_cost(OBJECTS[task], 0.002, 50, "flex")
         b = _physics_cost(OBJECTS[task], 0.004, 25, "flex")
         print(f"  {task:13s} {1e3 * a:7.2f} | {1e3 * b:7.2f}   (flex towel, 9x8 vertices)")
-    print("env step (ms; physics + IK, render + boxes), solver actions, 40 steps of put_banana:")
+    print(
+        "env step (ms, min / median of 40 steps of put_banana with solver actions): physics "
+        "(IK + physics), render (RGB frame), privileged (segmentation boxes + solver waypoint)"
+    )
     settings = {
         "default (2 ms x 50, shadows, 4x MSAA)": dict(
             timestep=0.002, substeps=50, shadows=True, offsamples=4
@@ -93,7 +100,9 @@ def speed() -> None:
                 for k in acc:
                     acc[k].append(out.info["timing"][k])
             env.close()
-            parts = ", ".join(f"{k} {1e3 * np.median(v):.2f}" for k, v in acc.items())
+            parts = ", ".join(
+                f"{k} {1e3 * np.min(v):.2f} / {1e3 * np.median(v):.2f}" for k, v in acc.items()
+            )
             print(f"  {label}, {size}px: {parts}")
 
 

@@ -47,15 +47,13 @@ import numpy as np
 
 from vlmpc.envs.base import StepOutcome
 from vlmpc.envs.ur5_kinematics import Q_SEED, DlsIK
+from vlmpc.envs.ur5_mechanics import GRASPABLE, find_grasp, set_welds, touched_cells
 from vlmpc.envs.ur5_scene import (
     BOWL_INNER_RADIUS,
     BOWL_WALL_TOP,
-    FINGER_CLOSED,
     FINGER_OPEN,
     OBJECTS,
-    SWITCH_POS,
     TABLECLOTHS,
-    WATER_CELL,
     WATER_GRID,
     build_mjcf,
 )
@@ -71,6 +69,7 @@ from vlmpc.envs.ur5_tasks import (
     check_task,
     default_instruction,
     instructions,
+    needed_tool_points,
     sample_layout,
     tablecloth_for_trial,
     task_for_instruction,
@@ -93,11 +92,8 @@ SUBSTEPS = 25  # 25 × 4 ms = 0.1 s: 10 Hz control
 RAMP_SUBSTEPS = 15
 EPISODE_STEPS = 60
 WIPE_EVERY = 5
-WIPE_REACH = 0.012
 TOOL_LO = np.array([0.25, -0.40, 0.012])
 TOOL_HI = np.array([0.85, 0.40, 0.40])
-GRASPABLE = ("banana", "towel")
-GRASP_ZONE = np.array([0.03, FINGER_CLOSED + FINGER_OPEN, 0.03])  # |x|, |y|, |z| in the hand
 REACH_TOL = 0.002  # m: IK residual above which a pose counts as unreachable
 N_CELLS = WATER_GRID * WATER_GRID
 EXTRA = 3 + 1 + 1 + 7 + 1 + 1 + 2 + N_CELLS
@@ -363,27 +359,9 @@ class UR5TableEnv:
             self.rejected_starts["unreachable"] += 1
         return self.observe()
 
-    def _needed_poses(self, poses: dict[str, np.ndarray]) -> list[np.ndarray]:
-        """Tool points (3,) the task needs for this layout (checked for reach)."""
-        pts = []
-        for name, (x, y, yaw) in poses.items():
-            if name in ("towel", "banana"):
-                pts += [np.array([x, y, 0.012]), np.array([x, y, 0.15])]
-            elif name == "bowl":
-                pts.append(np.array([x, y, 0.12]))
-            elif name == "lamp":
-                c, s = np.cos(yaw), np.sin(yaw)
-                sx, sy = SWITCH_POS
-                p = np.array([x + c * sx - s * sy, y + s * sx + c * sy])
-                pts += [np.array([p[0], p[1], 0.03]), np.array([p[0], p[1], 0.15])]
-            elif name == "water":
-                h = WATER_GRID * WATER_CELL / 2 + 0.03
-                pts += [np.array([x + dx, y + dy, 0.015]) for dx in (-h, h) for dy in (-h, h)]
-        return pts
-
     def _place(self, poses: dict[str, np.ndarray], tool: np.ndarray) -> bool:
         """Puts the objects and the arm at a start; False if the arm cannot reach it."""
-        if not all(self.reachable(p) for p in [tool, *self._needed_poses(poses)]):
+        if not all(self.reachable(p) for p in [tool, *needed_tool_points(poses)]):
             return False
         m, d = self.model, self.data
         mj.mj_resetData(m, d)
@@ -491,51 +469,21 @@ class UR5TableEnv:
             return 0.012 if GRASPABLE[self.attached] == "banana" else 0.0
         return 0.0
 
-    def _hand_pose(self) -> tuple[np.ndarray, np.ndarray]:
-        return self.data.site_xpos[self._tcp].copy(), self.data.site_xmat[self._tcp].reshape(3, 3)
-
     def _try_grasp(self) -> None:
-        """Welds the first graspable object whose grasp point is between the jaws to the hand."""
-        tcp, rot = self._hand_pose()
-        hand = self.model.body("hand").id
-        for i, name in enumerate(GRASPABLE):
-            if name not in self._free:
-                continue
-            bid = self.model.body(name).id
-            if np.all(np.abs(rot.T @ (self.data.xpos[bid] - tcp)) <= GRASP_ZONE):
-                q_inv, q_rel = np.empty(4), np.empty(4)
-                mj.mju_negQuat(q_inv, self.data.xquat[hand])
-                mj.mju_mulQuat(q_rel, q_inv, self.data.xquat[bid])
-                local = rot.T @ (self.data.xpos[bid] - self.data.xpos[hand])
-                self.attached = i
-                self.rel = np.concatenate([local, q_rel])
-                self._set_weld()
-                return
+        found = find_grasp(self.model, self.data, self._tcp, tuple(self._free))
+        if found is not None:
+            self.attached, self.rel = found
+            self._set_weld()
 
     def _set_weld(self) -> None:
-        """Activates the weld of the attached object (its pose in the hand: ``rel``), only it."""
-        for i, name in enumerate(GRASPABLE):
-            if name not in self._free:
-                continue
-            eq = self.model.equality(f"hold_{name}").id
-            if i == self.attached:
-                self.model.eq_data[eq, 3:10] = self.rel
-            self.data.eq_active[eq] = int(i == self.attached)
+        set_welds(self.model, self.data, tuple(self._free), self.attached, self.rel)
 
     def _wipe(self) -> None:
-        """Marks the cells a held towel's strips touch (geom poses must be current)."""
-        if self.attached != GRASPABLE.index("towel"):
-            return
-        m, d = self.model, self.data
-        centres = d.geom_xpos[self._cells]  # (C, 3)
-        hit = np.zeros(len(self._cells), dtype=bool)
-        for g in self._towel_geoms:
-            rot = d.geom_xmat[g].reshape(3, 3)
-            local = (centres - d.geom_xpos[g]) @ rot  # (C, 3) in the strip's frame
-            gap = np.maximum(np.abs(local) - m.geom_size[g], 0.0)
-            hit |= np.linalg.norm(gap, axis=1) <= WIPE_REACH
-        if np.any(hit & ~self.wiped):
-            self._set_wiped(self.wiped | hit)
+        """Marks the cells a held towel touches (geom poses must be current)."""
+        if self.attached == GRASPABLE.index("towel"):
+            hit = touched_cells(self.model, self.data, self._cells, self._towel_geoms)
+            if np.any(hit & ~self.wiped):
+                self._set_wiped(self.wiped | hit)
 
     # -- frames and privileged information (`ur5_view`) ---------------------------------------
     def held(self) -> str | None:

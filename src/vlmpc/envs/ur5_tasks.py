@@ -21,7 +21,7 @@ from __future__ import annotations
 
 import numpy as np
 
-from vlmpc.envs.ur5_scene import OBJECTS, TABLECLOTHS
+from vlmpc.envs.ur5_scene import OBJECTS, SWITCH_POS, TABLECLOTHS, WATER_CELL, WATER_GRID
 
 __all__ = [
     "BOTTLE_MAX_TILT_DEG",
@@ -34,6 +34,7 @@ __all__ = [
     "check_task",
     "default_instruction",
     "instructions",
+    "needed_tool_points",
     "sample_layout",
     "tablecloth_for_trial",
     "task_for_instruction",
@@ -158,3 +159,26 @@ def task_for_instruction(text: str) -> str:
             return task
     known = "; ".join(f"{t}: " + " | ".join(o) for t, o in TEMPLATES.items())
     raise ValueError(f"unknown ur5_table instruction {text!r}; valid ones are {known}")
+
+
+def needed_tool_points(poses: dict[str, np.ndarray]) -> list[np.ndarray]:
+    """Tool points (3,) a layout's task needs (a start is kept only if the arm reaches them all).
+
+    Graspables: at the table and 15 cm up; the bowl: 12 cm up; the lamp's switch: 3 and 15 cm
+    up; the water patch: its corners, 3 cm outside, at wiping height.
+    """
+    pts = []
+    for name, (x, y, yaw) in poses.items():
+        if name in ("towel", "banana"):
+            pts += [np.array([x, y, 0.012]), np.array([x, y, 0.15])]
+        elif name == "bowl":
+            pts.append(np.array([x, y, 0.12]))
+        elif name == "lamp":
+            c, s = np.cos(yaw), np.sin(yaw)
+            sx, sy = SWITCH_POS
+            p = np.array([x + c * sx - s * sy, y + s * sx + c * sy])
+            pts += [np.array([p[0], p[1], 0.03]), np.array([p[0], p[1], 0.15])]
+        elif name == "water":
+            h = WATER_GRID * WATER_CELL / 2 + 0.03
+            pts += [np.array([x + dx, y + dy, 0.015]) for dx in (-h, h) for dy in (-h, h)]
+    return pts
