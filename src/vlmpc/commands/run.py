@@ -52,6 +52,16 @@ def add_arguments(p: argparse.ArgumentParser) -> None:
     add_episode_arguments(p)
     p.add_argument("--out", default="runs/run", help="output directory (default runs/run)")
     p.add_argument("--no-figures", action="store_true", help="skip the per-step PNGs")
+    robot = p.add_argument_group("a real robot (vlmpc.robots): the same planner on hardware")
+    robot.add_argument("--robot", default=None, help="robot name, e.g. ur (default: simulate)")
+    robot.add_argument("--robot-host", default=None, help="the robot's address")
+    robot.add_argument(
+        "--camera", default=None, help="opencv:INDEX | opencv:FILE | realsense[:SERIAL]"
+    )
+    robot.add_argument(
+        "--dry-run", action="store_true", help="connect, observe and plan; print, never send"
+    )
+    robot.add_argument("--goal-image", default=None, help="goal image file (same camera)")
 
 
 def episode_config(args: argparse.Namespace, **overrides: Any) -> EpisodeConfig:
@@ -61,17 +71,47 @@ def episode_config(args: argparse.Namespace, **overrides: Any) -> EpisodeConfig:
     return EpisodeConfig(**fields)
 
 
+def _robot_episode(args: argparse.Namespace, figures: bool) -> Any:
+    from vlmpc.evaluation.robot_run import build_robot_episode, read_goal_image
+    from vlmpc.robots.factory import ROBOTS, make_robot
+
+    if args.robot not in ROBOTS:
+        raise ValueError(f"--robot must be one of {', '.join(sorted(ROBOTS))}, got {args.robot!r}")
+    overrides: dict[str, Any] = {"goal": "image" if args.goal_image else "language"}
+    if "env" not in collect_options(args, EpisodeConfig):  # the robot's simulated twin
+        overrides["env"] = ROBOTS[args.robot].twin
+    config = episode_config(args, **overrides)
+    size = config.world.image_size
+    goal = read_goal_image(args.goal_image, size) if args.goal_image else None
+    robot = make_robot(
+        args.robot,
+        args.robot_host,
+        args.camera,
+        dry_run=args.dry_run,
+        image_size=(size, size),
+        echo=print if args.dry_run else None,
+    )
+    return build_robot_episode(config, robot, goal, keep_videos=figures)
+
+
 def run(args: argparse.Namespace) -> int:
     from pathlib import Path
 
+    from vlmpc.atomic import check_writable_dir
     from vlmpc.evaluation.compose import build_episode
     from vlmpc.evaluation.record import play
-    from vlmpc.atomic import check_writable_dir
 
-    config = episode_config(args)
     out = check_writable_dir(args.out, "--out")
     figures = not args.no_figures
-    episode = build_episode(config, keep_videos=figures)
+    if args.robot is not None:
+        episode = _robot_episode(args, figures)
+        config = episode.config
+    else:
+        for flag in ("robot_host", "camera", "goal_image"):
+            if getattr(args, flag) is not None:
+                raise ValueError(f"--{flag.replace('_', '-')} needs --robot")
+        config = episode_config(args)
+        episode = build_episode(config, keep_videos=figures)
     try:
         summary = play(episode, Path(out), figures=figures)
     finally:

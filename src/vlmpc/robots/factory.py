@@ -42,12 +42,14 @@ RobotBuilder = Callable[[str | None, Camera | None, bool, Callable[[str], None] 
 
 @dataclass(frozen=True)
 class RobotEntry:
-    """A registered robot: its builder, whether it is real hardware (safety on by default), and
-    the safety limits it gets when none are given."""
+    """A registered robot: its builder, whether it is real hardware (safety on by default), the
+    safety limits it gets when none are given, and its simulated twin (the registered world whose
+    defaults a run on it takes: action space, preset, predictor)."""
 
     build: RobotBuilder
     real: bool
     safety: SafetyConfig | None = None
+    twin: str | None = None
 
 
 def _opencv(arg: str | None, size: Size) -> Camera:
@@ -73,16 +75,23 @@ def _ur(
     return URRobot(host, camera, dry_run=dry_run, echo=echo)
 
 
-ROBOTS: dict[str, RobotEntry] = {"ur": RobotEntry(_ur, real=True, safety=UR5_TABLETOP)}
+ROBOTS: dict[str, RobotEntry] = {
+    "ur": RobotEntry(_ur, real=True, safety=UR5_TABLETOP, twin="ur5_table")
+}
 
 
 def register_robot(
-    name: str, build: RobotBuilder, *, real: bool, safety: SafetyConfig | None = None
+    name: str,
+    build: RobotBuilder,
+    *,
+    real: bool,
+    safety: SafetyConfig | None = None,
+    twin: str | None = None,
 ) -> None:
     """Adds a robot to `ROBOTS` (e.g. a simulated world wrapped as `SimulatedRobot`)."""
     if name in ROBOTS:
         raise ValueError(f"robot {name!r} is already registered")
-    ROBOTS[name] = RobotEntry(build, real, safety)
+    ROBOTS[name] = RobotEntry(build, real, safety, twin)
 
 
 def _camera_forms() -> str:

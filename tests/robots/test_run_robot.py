@@ -1,0 +1,57 @@
+"""`vlmpc run --robot ur --dry-run`: the real-robot command, against the fake RTDE interface.
+
+The arm is `FakeRTDE` (the one fake: no UR can be reached here), the camera a real video file,
+the VLM a server that does not answer (every reply is the documented fallback: the loop goes on),
+the predictor DMVFN-Act at the UR5 world's frame size. A dry run connects, observes, plans and
+prints each action, and sends no motion.
+"""
+
+from __future__ import annotations
+
+import json
+from pathlib import Path
+
+import pytest
+from fake_rtde import FakeRTDE
+
+from vlmpc.cli import main
+
+
+def _run(tmp_path: Path, video: Path, *extra: str) -> list[str]:
+    return [
+        "run", "--robot", "ur", "--robot-host", "192.0.2.10", "--camera", f"opencv:{video}",
+        "--vlm", "vllm:test-model@http://127.0.0.1:9/v1?timeout=0.5",
+        "--checkpoint", "untrained", "--samples", "4", "--horizon", "2", "--max-steps", "3",
+        "--no-figures", "--out", str(tmp_path / "out"), *extra,
+    ]  # fmt: skip
+
+
+def test_dry_run_prints_planned_actions_and_sends_none(
+    fake_rtde: FakeRTDE, video_file: Path, tmp_path: Path, capsys: pytest.CaptureFixture[str]
+) -> None:
+    args = _run(tmp_path, video_file, "--instruction", "put the banana in the bowl", "--dry-run")
+    assert main(args) == 0
+    printed = capsys.readouterr().out
+    lines = [line for line in printed.splitlines() if "(not sent)" in line or "dry run" in line]
+    assert len(lines) >= 3, printed  # the zero step and two planned steps
+    assert not any(c[0] in ("moveL", "servoL", "speedL") for c in fake_rtde.commands)
+    record = json.loads((tmp_path / "out" / "episode.json").read_text())
+    assert record["env"] == "ur5_table" and record["steps"] == 3
+    assert record["instruction"] == "put the banana in the bowl"
+    assert any(r["fallbacks"] for r in record["records"][1:])  # the VLM never answered
+
+
+def test_robot_errors_are_one_line(
+    video_file: Path, tmp_path: Path, capsys: pytest.CaptureFixture[str]
+) -> None:
+    out = ["--out", str(tmp_path / "o")]
+    cam = ["--robot-host", "h", "--camera", f"opencv:{video_file}", "--dry-run"]
+    cases = [
+        (["run", "--robot", "ur9", *out], "--robot must be one of ur, got 'ur9'"),
+        (["run", "--robot", "ur", *cam, "--instruction", "turn on the lamp", *out], "oracle reads"),
+        (["run", "--env", "toy", "--camera", "opencv:0", *out], "--camera needs --robot"),
+    ]
+    for argv, message in cases:
+        assert main(argv) == 2
+        err = capsys.readouterr().err.strip()
+        assert message in err and len(err.splitlines()) == 1, err
