@@ -5,6 +5,7 @@ Run from the repository root (CPU only; `MUJOCO_GL=egl`):
     MUJOCO_GL=egl nice -n 10 .venv/bin/python docs/results/ur5_table/measure.py rates
     MUJOCO_GL=egl nice -n 10 .venv/bin/python docs/results/ur5_table/measure.py speed
     MUJOCO_GL=egl nice -n 10 .venv/bin/python docs/results/ur5_table/measure.py goals
+    MUJOCO_GL=egl nice -n 10 .venv/bin/python docs/results/ur5_table/measure.py oracle
 """
 
 from __future__ import annotations
@@ -123,7 +124,40 @@ def goals(directory: str = "goals/ur5_table", count: int = 30) -> None:
         )
 
 
+def oracle(trials: int = 10) -> None:
+    """The privileged oracle driving the world by its sign answers alone (no planner): action =
+    w_m · signs, gripper from φ_s, seeds 0..trials-1, w_m = 1 and 0.5."""
+    from vlmpc.envs.ur5_solvers import ORACLE_GUIDES
+    from vlmpc.types import Task
+    from vlmpc.vlm.oracle import OracleVLM
+
+    for task in TASKS:
+        env = UR5TableEnv(task)
+        env.render_enabled = False
+        row = []
+        for w in (1.0, 0.5):
+            wins, steps = 0, []
+            for seed in range(trials):
+                vlm = OracleVLM(knowledge={"ur5_table": ORACLE_GUIDES})
+                obs = env.reset(seed=seed)
+                t = Task(name=task, instruction=env.instruction)
+                for k in range(1, EPISODE_STEPS + 1):
+                    p = vlm.propose_direction(obs, t, env.action_space)
+                    signs = [p.signs[n] for n in ("dx", "dy", "dz")]
+                    a = np.array([*(w * np.array(signs)), -1.0 if p.gripper else 1.0])
+                    out = env.step(a)
+                    obs = out.observation
+                    if out.success:
+                        wins += 1
+                        steps.append(k)
+                        break
+            mean = f"{np.mean(steps):.1f}" if steps else "-"
+            row.append(f"w_m={w}: {wins}/{trials} (mean steps {mean})")
+        print(f"{task}: " + "; ".join(row), flush=True)
+        env.close()
+
+
 if __name__ == "__main__":
-    {"rates": rates, "speed": speed, "goals": goals}[
+    {"rates": rates, "speed": speed, "goals": goals, "oracle": oracle}[
         sys.argv[1] if len(sys.argv) > 1 else "rates"
     ]()
