@@ -63,7 +63,14 @@ def add_arguments(p: argparse.ArgumentParser) -> None:
     )
     p.add_argument("--run-all-blocks", action="store_true", help="ignore the router")
     p.add_argument("--threads", type=int, default=2, help="torch.set_num_threads")
-    p.add_argument("--device", default="cpu")
+    p.add_argument("--device", default="auto", help="auto (CUDA when present), cpu, cuda or cuda:K")
+    p.add_argument(
+        "--precision", default="fp32", choices=["fp32", "bf16"], help="bf16: autocast (CUDA)"
+    )
+    p.add_argument("--compile", action="store_true", help="torch.compile the network")
+    p.add_argument(
+        "--no-channels-last", action="store_true", help="contiguous (NCHW) memory layout"
+    )
     p.add_argument("--skip-quality", action="store_true")
     p.add_argument("--skip-speed", action="store_true")
     p.add_argument("--json", type=Path, default=None, help="also write the results here")
@@ -139,6 +146,7 @@ def run(args: argparse.Namespace) -> int:
     from vlmpc.data.effector import effector_boxes, effector_coverage, supports_effector
     from vlmpc.data.episodes import EpisodeStore
     from vlmpc.data.windows import WindowSet, load_episodes
+    from vlmpc.devices import resolve_device
     from vlmpc.prediction.bench import quality_report, speed_report
     from vlmpc.prediction.rollout import DMVFNActPredictor
 
@@ -149,13 +157,23 @@ def run(args: argparse.Namespace) -> int:
     if any(n < 1 for n in args.samples):
         raise ValueError(f"--samples must all be >= 1, got {args.samples}")
     torch.set_num_threads(args.threads)
-    kwargs = {"run_all_blocks": args.run_all_blocks}
+    device = resolve_device(args.device)
+    kwargs: dict[str, Any] = {
+        "run_all_blocks": args.run_all_blocks,
+        "precision": args.precision,
+        "compile": args.compile,
+        "channels_last": not args.no_channels_last,
+    }
     pred = (
-        DMVFNActPredictor.load_default(args.device, **kwargs)
+        DMVFNActPredictor.load_default(device, **kwargs)
         if args.checkpoint in (None, "default")
-        else DMVFNActPredictor.load(Path(args.checkpoint), args.device, **kwargs)
+        else DMVFNActPredictor.load(Path(args.checkpoint), device, **kwargs)
     )
-    results: dict[str, Any] = {"checkpoint": str(args.checkpoint or "default")}
+    results: dict[str, Any] = {
+        "checkpoint": str(args.checkpoint or "default"),
+        "device": str(device),
+        **{k: v for k, v in kwargs.items() if k != "run_all_blocks"},
+    }
     if not args.skip_quality:
         if args.data is None:
             raise ValueError("--data is needed for the quality part (or pass --skip-quality)")

@@ -299,11 +299,16 @@ def matmul_gflops(n: int = 1024, reps: int = 10, device: str | torch.device = "c
     return 2 * n**3 * reps / (time.perf_counter() - start) / 1e9
 
 
-def _time(fn: Any, reps: int = 1) -> float:
-    fn()  # warm-up at this shape
+def _time(fn: Any, reps: int = 1, device: torch.device | None = None) -> float:
+    cuda = device is not None and device.type == "cuda"
+    fn()  # warm-up at this shape (and compilation, with torch.compile)
+    if cuda:
+        torch.cuda.synchronize(device)
     start = time.perf_counter()
     for _ in range(reps):
         fn()
+    if cuda:  # kernels run asynchronously: wait for the last one
+        torch.cuda.synchronize(device)
     return (time.perf_counter() - start) / reps
 
 
@@ -319,9 +324,13 @@ def speed_report(
     size, dim = pred.image_size, pred.action_dim
     context = rng.integers(0, 256, size=(2, size, size, 3), dtype=np.uint8)
     past = np.zeros((2, dim), np.float32)
-    frame = torch.rand(1, 3, size, size)
+    frame = torch.rand(1, 3, size, size, device=pred.device)
     macs = count_macs(
-        pred.model, frame, frame, torch.zeros(1, 3, dim), run_all_blocks=pred.run_all_blocks
+        pred.model,
+        frame,
+        frame,
+        torch.zeros(1, 3, dim, device=pred.device),
+        run_all_blocks=pred.run_all_blocks,
     )
     gflops_mm = matmul_gflops(device=pred.device)
     rows = []
@@ -329,14 +338,14 @@ def speed_report(
         cand = rng.uniform(-1, 1, size=(n, horizon, dim)).astype(np.float32)
         center = np.asarray(pred.action_norm.center, np.float32)
         cand = center + cand * np.asarray(pred.action_norm.scale, np.float32)
-        batched = _time(lambda cand=cand: pred.rollout(context, past, cand))
+        batched = _time(lambda cand=cand: pred.rollout(context, past, cand), device=pred.device)
         m = min(loop_samples, n)
 
         def loop(cand: np.ndarray = cand, m: int = m) -> None:
             for i in range(m):
                 pred.rollout(context, past, cand[i : i + 1])
 
-        looped = _time(loop) * n / m
+        looped = _time(loop, device=pred.device) * n / m
         fps = n * horizon / batched
         rows.append(
             {

@@ -25,11 +25,14 @@ from vlmpc.prediction.normalization import ActionNorm
 
 __all__ = [
     "DEFAULT_CHECKPOINT",
+    "PRECISIONS",
     "SHIPPED_CHECKPOINTS",
     "DMVFNActPredictor",
     "autoregressive_rollout",
     "checkpoint_dir",
 ]
+
+PRECISIONS = ("fp32", "bf16")
 
 _ASSETS = Path(__file__).resolve().parent.parent / "assets" / "checkpoints"
 SHIPPED_CHECKPOINTS: dict[str, Path] = {
@@ -106,6 +109,10 @@ class DMVFNActPredictor:
         chunk_size: default maximum number of candidates per forward batch (None: all at once).
         run_all_blocks: run every block instead of the router's deterministic per-sample gates.
         channels_last: use the channels-last memory layout (faster convolutions on CPU).
+        precision: "fp32", or "bf16" for bfloat16 autocast (meant for CUDA, where it roughly
+            halves the time; accepted on CPU too). Frames come back as float32 either way.
+        compile: run the network through ``torch.compile`` (compiled on the first rollout of
+            each shape; pays off on GPUs for long runs).
     """
 
     def __init__(
@@ -117,7 +124,11 @@ class DMVFNActPredictor:
         chunk_size: int | None = None,
         run_all_blocks: bool = False,
         channels_last: bool = True,
+        precision: str = "fp32",
+        compile: bool = False,
     ):
+        if precision not in PRECISIONS:
+            raise ValueError(f"precision must be one of {PRECISIONS}, got {precision!r}")
         if action_norm.dim != model.config.action_dim:
             raise ValueError(
                 f"action_norm has {action_norm.dim} axes, model action_dim is "
@@ -131,6 +142,10 @@ class DMVFNActPredictor:
         self.model = model.to(self.device).eval()
         if channels_last:
             self.model = self.model.to(memory_format=torch.channels_last)  # type: ignore[call-overload]
+        self.precision = precision
+        self.compiled = compile
+        # what rollout calls: the network, or its compiled form (same weights, same module API)
+        self.network: Any = torch.compile(self.model) if compile else self.model
         self.action_norm = action_norm
         self.chunk_size = chunk_size
         self.run_all_blocks = run_all_blocks
@@ -218,7 +233,10 @@ class DMVFNActPredictor:
             raise ValueError(f"chunk_size must be >= 1 or None, got {chunk}")
         chunk = n if chunk is None else min(chunk, n)
 
-        with torch.inference_mode():
+        autocast = torch.autocast(
+            self.device.type, dtype=torch.bfloat16, enabled=self.precision == "bf16"
+        )
+        with torch.inference_mode(), autocast:
             frames = torch.from_numpy(ctx).to(self.device).permute(0, 3, 1, 2).float() / 255.0
             past_n = self.action_norm.normalize(torch.from_numpy(past).to(self.device))
             cand_n = self.action_norm.normalize(torch.from_numpy(cand).to(self.device))
@@ -230,12 +248,12 @@ class DMVFNActPredictor:
                 )
                 cur = frames[1:2].expand(m, -1, -1, -1).contiguous(memory_format=self.memory_format)
                 video = autoregressive_rollout(
-                    self.model,
+                    self.network,
                     prev,
                     cur,
                     past_n.unsqueeze(0).expand(m, -1, -1),
                     cand_n[start : start + m],
                     run_all_blocks=self.run_all_blocks,
                 )
-                out.append(video.contiguous())
+                out.append(video.float().contiguous())
             return torch.cat(out, dim=0) if len(out) > 1 else out[0]
