@@ -302,3 +302,23 @@ def test_the_world_is_registered():
         spec.build(worlds.WorldRequest(task="turn_on_lamp", instance=30))
     with pytest.raises(ValueError, match="image-size"):
         spec.validate(worlds.WorldRequest(task="turn_on_lamp", image_size=96))
+
+
+def test_the_world_collects_and_finds_the_effector():
+    worlds = pytest.importorskip("vlmpc.worlds")
+    spec = worlds.get_world("ur5_table")
+    env = spec.make_env("wipe_water", 64, "fast")
+    obs = env.reset(seed=1)
+    for scripted in (True, False):
+        policy = spec.collect_policy("wipe_water", scripted, np.random.default_rng(0))
+        a = policy.act(obs)
+        assert a.shape == (4,) and np.all(np.abs(a) <= 1.0)
+    envs = spec.effector.make_env(64)
+    for task in ("wipe_water", "grasp_towel"):  # states of different lengths, one helper
+        e = UR5TableEnv(task)
+        spec.effector.restore(envs, e.reset(seed=2).state)
+        box = spec.effector.box(envs, "segmentation")
+        assert box is not None and box == e.boxes()["end_effector"]
+        e.close()
+    with pytest.raises(ValueError, match="lengths"):
+        spec.effector.restore(envs, np.zeros(7))

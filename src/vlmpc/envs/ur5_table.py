@@ -16,16 +16,17 @@ outer strips swing on their hinges under the held middle strip. This stands in f
 grasps of thin cloth, which rigid jaws cannot pinch off a flat table.
 
 Wiping: every ``WIPE_EVERY`` physics steps, a water cell whose centre is within
-``WIPE_REACH`` of a towel strip (an oriented box) while the towel is held becomes wiped: it is
+``ur5_mechanics.WIPE_REACH`` of a towel strip (an oriented box) while the towel is held becomes
+wiped: it is
 hidden (alpha 0), so the tablecloth shows. The lamp latches on once its switch is pressed
-1 cm-deep; the bulb's material turns emissive and a spot light in the shade switches on.
+8 mm deep; the bulb's material turns emissive and a spot light in the shade switches on.
 
 State (`get_state`): MuJoCo's integration state and warm start, then ``EXTRA`` values: the
 tool target (3), grip open (1), attached object (1: −1 none, else index in ``GRASPABLE``), its
 pose in the hand (7), lamp on (1), tablecloth index (1), water patch centre (2, a static body),
 wiped mask (``WATER_GRID``², zeros without water). Restoring it reproduces the world exactly.
 
-A non-finite physics state (or MuJoCo's bad-acceleration reset) ends the episode: that step and
+A non-finite physics state (or MuJoCo's reset after a bad qpos, qvel or qacc) ends the episode: that step and
 every later one return ``success=False`` with ``info["unstable"] = info["done"] = True``, the
 world restored to its last finite state; ``reset`` clears it.
 
@@ -97,12 +98,6 @@ TOOL_HI = np.array([0.85, 0.40, 0.40])
 REACH_TOL = 0.002  # m: IK residual above which a pose counts as unreachable
 N_CELLS = WATER_GRID * WATER_GRID
 EXTRA = 3 + 1 + 1 + 7 + 1 + 1 + 2 + N_CELLS
-
-
-def _quat(mat: np.ndarray) -> np.ndarray:
-    q = np.empty(4)
-    mj.mju_mat2Quat(q, np.ascontiguousarray(mat, dtype=np.float64).reshape(9))
-    return q
 
 
 def _yaw_quat(yaw: float) -> np.ndarray:
