@@ -33,7 +33,10 @@ def atomic_write(path: Path | str, write: Callable[[Path], None]) -> Path:
 
 
 def write_text_atomic(path: Path | str, text: str) -> Path:
-    return atomic_write(path, lambda tmp: tmp.write_text(text, encoding="utf-8"))
+    def write(tmp: Path) -> None:
+        tmp.write_text(text, encoding="utf-8")
+
+    return atomic_write(path, write)
 
 
 def write_json_atomic(path: Path | str, data: Any, indent: int | None = 1) -> Path:

@@ -19,6 +19,7 @@ __all__ = [
     "DirectionProposal",
     "Localization",
     "Observation",
+    "Privileged",
     "PlanResult",
     "Task",
     "TrackResult",
@@ -175,6 +176,70 @@ class Task:
 
 
 @dataclass
+class Privileged:
+    """What a simulator knows about one observation, which only privileged components may read.
+
+    The oracle VLM, the scripted solvers and the benchmarks read it; a real robot's observations
+    carry an empty one (``bool(p)`` is False). The typed fields are what every simulated world
+    gives; ``extra`` holds a world's own keys (the solver's waypoint state a `Guide` names,
+    rewards, goals, ...). It reads like a mapping too (``p["positions"]``, ``p.get("reward")``),
+    fields first, then ``extra``.
+
+    Attributes:
+        world: the registered world's name ("" on a robot).
+        task: the task's name.
+        positions: entity -> (3,) position in world metres; includes "end_effector".
+        boxes: entity -> box in pixels of the observation image (segmentation or projection).
+        success: the task's success test in this state.
+        extra: world-specific keys.
+    """
+
+    world: str = ""
+    task: str = ""
+    positions: dict[str, np.ndarray] = field(default_factory=dict)
+    boxes: dict[str, Box] = field(default_factory=dict)
+    success: bool = False
+    extra: dict[str, Any] = field(default_factory=dict)
+
+    _FIELDS = ("world", "task", "positions", "boxes", "success")
+
+    @classmethod
+    def from_mapping(cls, data: Any) -> Privileged:
+        """A `Privileged` from a world's dict (known keys to fields, the rest to ``extra``)."""
+        if isinstance(data, Privileged):
+            return data
+        items = dict(data or {})
+        known = {k: items.pop(k) for k in cls._FIELDS if k in items}
+        if "success" in known:
+            known["success"] = bool(known["success"])
+        return cls(**known, extra=items)
+
+    def __bool__(self) -> bool:
+        return bool(self.world or self.positions or self.boxes or self.extra)
+
+    def __contains__(self, key: object) -> bool:
+        if key in self._FIELDS:
+            return key == "success" or bool(getattr(self, str(key)))
+        return key in self.extra
+
+    def __getitem__(self, key: str) -> Any:
+        if key in self._FIELDS:
+            return getattr(self, key)
+        return self.extra[key]
+
+    def get(self, key: str, default: Any = None) -> Any:
+        if key in self._FIELDS:
+            return getattr(self, key)
+        return self.extra.get(key, default)
+
+    def __setitem__(self, key: str, value: Any) -> None:
+        if key in self._FIELDS:
+            setattr(self, key, value)
+        else:
+            self.extra[key] = value
+
+
+@dataclass
 class Observation:
     """One camera observation O_t with what the world knows about it.
 
@@ -182,17 +247,20 @@ class Observation:
         image: uint8 (H, W, 3) RGB frame.
         state: flat simulator/robot state vector, or an empty array when unknown.
         step: control step index within the episode.
-        privileged: simulator-only knowledge for the oracle VLM (e.g. "boxes": dict[str, Box]
-            in pixels of ``image``; "objects": named object states). Empty on a real robot.
+        privileged: simulator-only knowledge (`Privileged`: world, task, positions, boxes,
+            success and the world's own keys) for the oracle VLM and the solvers; a world may
+            pass a dict, which becomes a `Privileged`. Empty on a real robot.
     """
 
     image: np.ndarray
     state: np.ndarray = field(default_factory=lambda: np.zeros(0))
     step: int = 0
-    privileged: dict[str, Any] = field(default_factory=dict)
+    privileged: Privileged = field(default_factory=Privileged)
 
     def __post_init__(self) -> None:
         check_image(self.image, "Observation.image")
+        if not isinstance(self.privileged, Privileged):
+            self.privileged = Privileged.from_mapping(self.privileged)
 
 
 def check_image(image: Any, name: str = "image") -> np.ndarray:

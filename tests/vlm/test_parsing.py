@@ -169,7 +169,8 @@ def test_weight_only_accepts_three_values(value: object) -> None:
         assert value not in (0, 0.5, 1) or isinstance(value, str)
         return
     assert w.w_pixel in (0.0, 0.5, 1.0)
-    assert float(value) in (0.0, 0.5, 1.0)  # type: ignore[arg-type]
+    number = value.strip() if isinstance(value, str) else value  # the parser strips text
+    assert float(number) in (0.0, 0.5, 1.0)  # type: ignore[arg-type]
 
 
 def test_weight_forms() -> None:

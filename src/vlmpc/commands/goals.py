@@ -43,6 +43,8 @@ def run(args: argparse.Namespace) -> int:
     if tools is None:
         raise ValueError(f"the {spec.name} world has no goal files (its instances are seeds)")
     out = args.out or spec.goals_dir
+    if out is None:
+        raise ValueError(f"--out: the {spec.name} world has no default goals dir; give one")
     tasks = list(spec.tasks) if args.tasks == "all" else args.tasks.split(",")
     for t in tasks:
         spec.check_task(t, "--tasks")

@@ -1,4 +1,4 @@
-"""The `Env` protocol shared by simulated worlds and real robots."""
+"""The `Env` protocol of the control loop (worlds and robots) and the `Simulator` it extends."""
 
 from __future__ import annotations
 
@@ -27,25 +27,47 @@ class StepOutcome:
 
 @runtime_checkable
 class Env(Protocol):
-    """A world the controller acts in.
+    """What the control loop needs of a world it acts in: a simulated one or a robot.
 
-    An implementation provides a named, bounded ``action_space``; ``reset`` to a seeded random
-    start or to a saved state; ``step`` that validates the action (shape, finiteness), clips it to
-    the bounds (reporting ``info["clipped"]``) and returns the next observation; full state
-    save/restore so that a predictor can replay candidates in copies of the world.
+    An implementation provides a named, bounded ``action_space``; ``reset`` to its start (a
+    simulator: a seeded random start or a saved state; a robot: connect and observe); ``step``
+    that validates the action (shape, finiteness), clips it to the bounds (reporting
+    ``info["clipped"]``) and returns the next observation. A real robot fills it through
+    `vlmpc.robots.env.RobotEnv`; success is then unknown (False).
     """
 
     action_space: ActionSpace
     task: str
-    image_size: int
+
+    @property
+    def image_size(self) -> int:
+        """Side of the square observation in pixels."""
+        ...
 
     def reset(self, seed: int | None = None, state: np.ndarray | None = None) -> Observation:
-        """Starts an episode from a seeded random start, or from ``state`` when given."""
+        """Starts an episode (from a seeded random start, or from ``state`` when given)."""
         ...
 
     def step(self, action: np.ndarray) -> StepOutcome:
         """Executes one action (A,) and returns the outcome."""
         ...
+
+    def observe(self) -> Observation:
+        """The current observation without stepping."""
+        ...
+
+    def close(self) -> None:
+        """Releases rendering contexts or hardware connections."""
+        ...
+
+
+@runtime_checkable
+class Simulator(Env, Protocol):
+    """A simulated world: an `Env` that also saves and restores its full state and scores success.
+
+    Goal generation, the privileged oracle (which reads ``Observation.privileged``), the
+    simulator predictor (replaying candidates in a copy) and success scoring need these.
+    """
 
     def get_state(self) -> np.ndarray:
         """The full simulator state as a flat float64 vector."""
@@ -57,12 +79,4 @@ class Env(Protocol):
 
     def is_success(self) -> bool:
         """The task's success test in the current state."""
-        ...
-
-    def observe(self) -> Observation:
-        """Renders the current state without stepping."""
-        ...
-
-    def close(self) -> None:
-        """Releases rendering contexts."""
         ...

@@ -32,6 +32,7 @@ from vlmpc.types import (
     DirectionProposal,
     Localization,
     Observation,
+    Privileged,
     Task,
 )
 
@@ -193,7 +194,10 @@ class ToyPointEnv:
             "success": self.is_success(),
         }
         return Observation(
-            self.render(self._state[None, :2])[0], self.get_state(), self._step, privileged
+            self.render(self._state[None, :2])[0],
+            self.get_state(),
+            self._step,
+            Privileged.from_mapping(privileged),
         )
 
     def goal_task(self) -> Task:

@@ -19,7 +19,7 @@ from typing import Any
 import numpy as np
 
 from vlmpc.config import PlannerConfig, SamplingConfig, apply_overrides, preset
-from vlmpc.envs.base import Env
+from vlmpc.envs.base import Env, Simulator
 from vlmpc.evaluation.metering import MeteredVLM, RecordingEnv, RecordingPredictor
 from vlmpc.evaluation.options import (
     GENERIC_PRESETS,
@@ -194,7 +194,7 @@ def build_episode(
     if built.predictor is not None:
         predictor = built.predictor
     elif predictor is None:
-        if spec.copy is None:
+        if spec.copy is None or not isinstance(env, Simulator):
             raise ValueError(f"the {spec.name} world has no simulator copy: use --predictor dmvfn")
         from vlmpc.prediction.simulator import SimulatorPredictor
 
@@ -277,7 +277,8 @@ def _describe(
         from vlmpc.prediction.checkpoint import checkpoint_identity
 
         where = spec.checkpoint if checkpoint == "default" else checkpoint
-        description["checkpoint_id"] = checkpoint_identity(where)
+        if where is not None:
+            description["checkpoint_id"] = checkpoint_identity(where)
     return description
 
 

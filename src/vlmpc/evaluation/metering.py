@@ -20,7 +20,7 @@ from typing import Any
 import numpy as np
 import torch
 
-from vlmpc.envs.base import Env, StepOutcome
+from vlmpc.envs.base import Env, Simulator, StepOutcome
 from vlmpc.prediction.predictor import Predictor
 from vlmpc.types import ActionSpace, CostWeight, DirectionProposal, Localization, Observation, Task
 from vlmpc.vlm.base import VLM
@@ -80,13 +80,18 @@ class RecordingEnv:
         return outcome
 
     def get_state(self) -> np.ndarray:
-        return self.inner.get_state()
+        return self._simulator().get_state()
 
     def set_state(self, state: np.ndarray) -> None:
-        self.inner.set_state(state)
+        self._simulator().set_state(state)
 
     def is_success(self) -> bool:
-        return self.inner.is_success()
+        return isinstance(self.inner, Simulator) and self.inner.is_success()
+
+    def _simulator(self) -> Simulator:
+        if not isinstance(self.inner, Simulator):
+            raise TypeError(f"{type(self.inner).__name__} is no simulator: it has no state")
+        return self.inner
 
     def observe(self) -> Observation:
         return self.inner.observe()

@@ -20,12 +20,13 @@ configuration skips every job whose file exists and parses, so an interrupted ru
 finished episode and repeats none; ``run.json`` refuses a rerun whose episode-defining fields
 differ. A failed episode is logged and left without a file, so the next run retries it.
 
-Parallelism: ``workers`` local processes (spawned, each with ``threads`` torch threads) or a Ray
-cluster (``ray_address``, the optional extra ``vlmpc[ray]``; "local" starts one on this machine).
-Workers return summaries and the driver writes them, so only the VLM cache needs a shared
-filesystem. The cap on concurrent VLM calls is a set of ``vlm_concurrency`` lock files (``flock``)
-under RUN_DIR/vlm_slots: exact across the processes of one machine, and across a cluster only if
-RUN_DIR is on a filesystem with working ``flock`` (else it caps per node).
+Parallelism (`vlmpc.evaluation.parallel`): ``workers`` local processes (spawned, each with
+``threads`` torch threads) or a Ray cluster (``ray_address``, the optional extra ``vlmpc[ray]``;
+"local" starts one on this machine). Workers return summaries and the driver writes them, so
+only the VLM cache needs a shared filesystem. The cap on concurrent VLM calls is a set of
+``vlm_concurrency`` lock files (``flock``) under RUN_DIR/vlm_slots: exact across the processes
+of one machine, and across a cluster only if RUN_DIR is on a filesystem with working ``flock``
+(else it caps per node).
 """
 
 from __future__ import annotations
@@ -38,15 +39,16 @@ import platform
 import sys
 import time
 from collections.abc import Callable, Iterator, Sequence
-from concurrent.futures import FIRST_COMPLETED, Future, ProcessPoolExecutor, wait
 from dataclasses import asdict, dataclass, field
 from datetime import UTC, datetime
 from pathlib import Path
 from typing import Any
 
 from vlmpc.atomic import write_json_atomic
-from vlmpc.versions import environment_versions
 from vlmpc.evaluation.options import RunOptions, options_of, resolve_options
+from vlmpc.evaluation.parallel import _drain_ray as _drain_ray
+from vlmpc.evaluation.parallel import _init_worker, _run_pool, _run_ray
+from vlmpc.versions import environment_versions
 from vlmpc.worlds import get_world
 
 __all__ = [
@@ -262,12 +264,6 @@ def execute_job(spec: _Spec, slots: int = 4) -> dict[str, Any]:
     return summary
 
 
-def _init_worker(threads: int) -> None:
-    import torch
-
-    torch.set_num_threads(threads)
-
-
 class _Log:
     """Appends one JSON line per event to RUN_DIR/log.jsonl."""
 
@@ -321,7 +317,7 @@ def _old_value(old: dict[str, Any], key: str) -> Any:
     if key in old:
         return old[key]
     f = EvalConfig.__dataclass_fields__[key]
-    default = f.default_factory() if callable(f.default_factory) else f.default  # type: ignore[misc]
+    default = f.default_factory() if callable(f.default_factory) else f.default
     return _jsonable(default)
 
 
@@ -392,88 +388,3 @@ def run_eval(
         _run_pool(specs, config, runner, finish, log)
     log.write("run_end", done=len(progress.done), failed=len(progress.failed))
     return progress
-
-
-def _run_pool(
-    specs: list[_Spec],
-    config: EvalConfig,
-    runner: Callable[[_Spec, int], dict[str, Any]],
-    finish: Callable[[Job, dict[str, Any] | None, str | None], None],
-    log: _Log,
-) -> None:
-    import multiprocessing
-
-    context = multiprocessing.get_context("spawn")  # no forked GL contexts or torch threads
-    with ProcessPoolExecutor(
-        config.workers, mp_context=context, initializer=_init_worker, initargs=(config.threads,)
-    ) as pool:
-        running: dict[Future[dict[str, Any]], Job] = {}
-        queue = list(specs)
-        while queue or running:
-            while queue and len(running) < config.workers:
-                spec = queue.pop(0)
-                log.write("episode_start", job=spec.job.name)
-                running[pool.submit(runner, spec, config.vlm_concurrency)] = spec.job
-            finished, _ = wait(list(running), return_when=FIRST_COMPLETED)
-            for future in finished:
-                job = running.pop(future)
-                err = future.exception()
-                if err is not None:
-                    finish(job, None, f"{type(err).__name__}: {err}")
-                else:
-                    finish(job, future.result(), None)
-
-
-def _run_ray(
-    specs: list[_Spec],
-    config: EvalConfig,
-    runner: Callable[[_Spec, int], dict[str, Any]],
-    finish: Callable[[Job, dict[str, Any] | None, str | None], None],
-    log: _Log,
-) -> None:
-    try:
-        import ray
-    except ImportError as err:
-        raise ImportError(
-            "--ray-address needs Ray, an optional extra: pip install 'vlmpc[ray]'"
-        ) from err
-    started = not ray.is_initialized()
-    if started:
-        if config.ray_address == "local":
-            ray.init(num_cpus=config.workers)
-        else:
-            ray.init(address=config.ray_address)
-    try:
-        _drain_ray(ray, specs, config, runner, finish, log)
-    finally:
-        if started:
-            ray.shutdown()
-
-
-def _drain_ray(
-    ray: Any,
-    specs: list[_Spec],
-    config: EvalConfig,
-    runner: Callable[[_Spec, int], dict[str, Any]],
-    finish: Callable[[Job, dict[str, Any] | None, str | None], None],
-    log: _Log,
-) -> None:
-    def remote_job(spec: _Spec, slots: int) -> dict[str, Any]:
-        _init_worker(config.threads)
-        return runner(spec, slots)
-
-    task = ray.remote(num_cpus=config.threads)(remote_job)
-    refs = {}
-    for spec in specs:
-        log.write("episode_start", job=spec.job.name)
-        refs[task.remote(spec, config.vlm_concurrency)] = spec.job
-    while refs:
-        ready, _ = ray.wait(list(refs), num_returns=1)
-        for ref in ready:
-            job = refs.pop(ref)
-            try:
-                summary = ray.get(ref)
-            except Exception as err:
-                finish(job, None, f"{type(err).__name__}: {err}")
-            else:
-                finish(job, summary, None)

@@ -14,7 +14,7 @@ from typing import Any
 import numpy as np
 import torch
 
-from vlmpc.envs.base import Env
+from vlmpc.envs.base import Simulator
 
 
 class SimulatorPredictor:
@@ -27,7 +27,7 @@ class SimulatorPredictor:
     """
 
     def __init__(
-        self, live: Env, sim: Env, on_progress: Callable[[int, int], None] | None = None
+        self, live: Simulator, sim: Simulator, on_progress: Callable[[int, int], None] | None = None
     ) -> None:
         if live is sim:
             raise ValueError("SimulatorPredictor needs a separate sim env, not the live one")

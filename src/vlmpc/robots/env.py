@@ -15,7 +15,7 @@ import numpy as np
 from vlmpc.envs.base import StepOutcome
 from vlmpc.robots.base import Robot, RobotObservation
 from vlmpc.robots.safety import Intervention
-from vlmpc.types import ActionSpace, Observation
+from vlmpc.types import ActionSpace, Observation, Privileged
 
 __all__ = ["RobotEnv", "to_observation"]
 
@@ -24,7 +24,7 @@ def to_observation(obs: RobotObservation, step: int) -> Observation:
     """The loop's `Observation`: the frame, state = tool position (3,), the simulator's
     privileged data when the robot is a simulated world (empty on hardware)."""
     inner = obs.extras.get("observation")
-    privileged = inner.privileged if isinstance(inner, Observation) else {}
+    privileged = inner.privileged if isinstance(inner, Observation) else Privileged()
     return Observation(obs.image, obs.tool_position.copy(), step, privileged)
 
 

@@ -28,7 +28,7 @@ Dead zone: an axis answers 0 when its error is under the entry's ``dead_zone_m``
 target a sign only overshoots it. (Adapting the zone to half the observed step was tried and
 measured worse on RoboDesk: it also widens the zone for pushes that must press on the desk.)
 
-An observation without privileged["world"] (a real robot), or of a world/task missing from the
+An observation without ``privileged.world`` (a real robot), or of a world/task missing from the
 table, raises `OracleError` at the first question: that is a configuration mistake, and it is not
 turned into a fallback. ``world=`` at construction checks the world name early.
 """
@@ -103,11 +103,11 @@ class OracleVLM:
 
     def _lookup(self, obs: Observation, task: Task) -> tuple[_Progress, Entry]:
         priv = obs.privileged
-        world = priv.get("world")
+        world = priv.world or None
         if world is None:
             raise OracleError(
                 "the oracle VLM needs a simulated world's privileged information "
-                "(Observation.privileged['world'] is missing); use an API backend on a real robot"
+                "(Observation.privileged.world is empty); use an API backend on a real robot"
             )
         if self.world is not None and world != self.world:
             raise OracleError(f"OracleVLM was built for world {self.world!r}, got {world!r}")
@@ -116,7 +116,7 @@ class OracleVLM:
             raise OracleError(
                 f"the oracle has no knowledge of world {world!r}; known {sorted(self.knowledge)}"
             )
-        name = priv.get("task", task.name)
+        name = priv.task or task.name
         if name not in tasks:
             raise OracleError(
                 f"the oracle has no knowledge of {world} task {name!r}; known {sorted(tasks)}"
@@ -128,10 +128,10 @@ class OracleVLM:
 
     @staticmethod
     def _positions(obs: Observation) -> dict[str, np.ndarray]:
-        positions = obs.privileged.get("positions")
-        if not isinstance(positions, dict) or "end_effector" not in positions:
+        positions = obs.privileged.positions
+        if "end_effector" not in positions:
             raise OracleError(
-                "Observation.privileged['positions'] must map entities (incl. end_effector) "
+                "Observation.privileged.positions must map entities (incl. end_effector) "
                 "to (3,) positions in metres"
             )
         return positions
@@ -192,7 +192,7 @@ class OracleVLM:
             dead_zone: float | tuple[float, ...] = (
                 k.dead_zone_m if self.dead_zone_m is None else self.dead_zone_m
             )
-            done = bool(priv.get("success", False))
+            done = priv.success
             wrist = float(priv.get(k.wrist_key, 0.0))
             gripper = 1 if priv.get(k.grip_key, 0) == 1 else 0
             entity = self._guide_object(obs, k)
@@ -229,7 +229,7 @@ class OracleVLM:
         else:
             entity = self._target(p, k, self._positions(obs))[0].entity
             names = k.interference
-        boxes: dict[str, Any] = obs.privileged.get("boxes") or {}
+        boxes: dict[str, Any] = obs.privileged.boxes
         found = [(n, boxes[n]) for n in names if n != entity and isinstance(boxes.get(n), Box)]
         ee = boxes.get("end_effector")
         sg = boxes.get(entity) if entity is not None else None

@@ -259,7 +259,7 @@ def parse_weight(reply: Any) -> CostWeight:
         else:
             raise ParseError(f"weight reply needs 'w_pixel', got keys {sorted(value)}")
     if isinstance(value, str) and _NUMBER.fullmatch(value.strip()):
-        value = float(value)
+        value = float(value.strip())
     if isinstance(value, bool) or not isinstance(value, int | float):
         raise ParseError(f"w_pixel must be 0, 0.5 or 1, got {value!r}")
     for allowed in (0.0, 0.5, 1.0):
