@@ -1,0 +1,106 @@
+"""Parallel execution of `vlmpc.evaluation.runner`'s jobs: a local process pool or Ray.
+
+Both run ``runner(spec, config.vlm_concurrency)`` for every spec in worker processes (each with
+``config.threads`` torch threads) and hand each summary, or the error that ended the episode, to
+``finish`` in the driver, which writes the episode files.
+"""
+
+from __future__ import annotations
+
+from collections.abc import Callable
+from concurrent.futures import FIRST_COMPLETED, Future, ProcessPoolExecutor, wait
+from typing import TYPE_CHECKING, Any
+
+if TYPE_CHECKING:
+    from vlmpc.evaluation.runner import EvalConfig, Job, _Log, _Spec
+
+
+def _init_worker(threads: int) -> None:
+    import torch
+
+    torch.set_num_threads(threads)
+
+
+def _run_pool(
+    specs: list[_Spec],
+    config: EvalConfig,
+    runner: Callable[[_Spec, int], dict[str, Any]],
+    finish: Callable[[Job, dict[str, Any] | None, str | None], None],
+    log: _Log,
+) -> None:
+    import multiprocessing
+
+    context = multiprocessing.get_context("spawn")  # no forked GL contexts or torch threads
+    with ProcessPoolExecutor(
+        config.workers, mp_context=context, initializer=_init_worker, initargs=(config.threads,)
+    ) as pool:
+        running: dict[Future[dict[str, Any]], Job] = {}
+        queue = list(specs)
+        while queue or running:
+            while queue and len(running) < config.workers:
+                spec = queue.pop(0)
+                log.write("episode_start", job=spec.job.name)
+                running[pool.submit(runner, spec, config.vlm_concurrency)] = spec.job
+            finished, _ = wait(list(running), return_when=FIRST_COMPLETED)
+            for future in finished:
+                job = running.pop(future)
+                err = future.exception()
+                if err is not None:
+                    finish(job, None, f"{type(err).__name__}: {err}")
+                else:
+                    finish(job, future.result(), None)
+
+
+def _run_ray(
+    specs: list[_Spec],
+    config: EvalConfig,
+    runner: Callable[[_Spec, int], dict[str, Any]],
+    finish: Callable[[Job, dict[str, Any] | None, str | None], None],
+    log: _Log,
+) -> None:
+    try:
+        import ray
+    except ImportError as err:
+        raise ImportError(
+            "--ray-address needs Ray, an optional extra: pip install 'vlmpc[ray]'"
+        ) from err
+    started = not ray.is_initialized()
+    if started:
+        if config.ray_address == "local":
+            ray.init(num_cpus=config.workers)
+        else:
+            ray.init(address=config.ray_address)
+    try:
+        _drain_ray(ray, specs, config, runner, finish, log)
+    finally:
+        if started:
+            ray.shutdown()
+
+
+def _drain_ray(
+    ray: Any,
+    specs: list[_Spec],
+    config: EvalConfig,
+    runner: Callable[[_Spec, int], dict[str, Any]],
+    finish: Callable[[Job, dict[str, Any] | None, str | None], None],
+    log: _Log,
+) -> None:
+    def remote_job(spec: _Spec, slots: int) -> dict[str, Any]:
+        _init_worker(config.threads)
+        return runner(spec, slots)
+
+    task = ray.remote(num_cpus=config.threads)(remote_job)
+    refs = {}
+    for spec in specs:
+        log.write("episode_start", job=spec.job.name)
+        refs[task.remote(spec, config.vlm_concurrency)] = spec.job
+    while refs:
+        ready, _ = ray.wait(list(refs), num_returns=1)
+        for ref in ready:
+            job = refs.pop(ref)
+            try:
+                summary = ray.get(ref)
+            except Exception as err:
+                finish(job, None, f"{type(err).__name__}: {err}")
+            else:
+                finish(job, summary, None)
