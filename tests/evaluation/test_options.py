@@ -1,0 +1,93 @@
+"""One declaration of the run options: `vlmpc run` and `vlmpc eval` derive the same flags."""
+
+from __future__ import annotations
+
+import argparse
+import dataclasses
+import json
+from pathlib import Path
+
+import pytest
+
+from vlmpc.cli import build_parser
+from vlmpc.commands.eval import eval_config
+from vlmpc.commands.options import flag_of
+from vlmpc.commands.run import episode_config
+from vlmpc.config import planner_fields
+from vlmpc.evaluation.options import RunOptions
+
+
+def _subparser(name: str) -> argparse.ArgumentParser:
+    parser = build_parser()
+    action = next(a for a in parser._actions if isinstance(a, argparse._SubParsersAction))
+    return action.choices[name]
+
+
+def _flags(p: argparse.ArgumentParser) -> dict[str, argparse.Action]:
+    return {opt: a for a in p._actions for opt in a.option_strings}
+
+
+def test_every_run_option_is_a_flag_of_run_and_eval_with_the_same_name_and_default() -> None:
+    run, ev = _flags(_subparser("run")), _flags(_subparser("eval"))
+    fields = [f for f in dataclasses.fields(RunOptions) if f.metadata.get("cli", True)]
+    assert fields, "RunOptions declares the shared options"
+    for f in fields:
+        flag = flag_of(f)
+        assert flag in run and flag in ev, f"{f.name} has no {flag} in run or eval"
+        assert run[flag].dest == ev[flag].dest == f.name
+        assert run[flag].help == ev[flag].help
+    parsed_run = episode_config(build_parser().parse_args(["run", "--env", "toy"]))
+    parsed_eval = eval_config(build_parser().parse_args(["eval", "--suite", "toy"]))
+    for f in dataclasses.fields(RunOptions):
+        assert getattr(parsed_run, f.name) == getattr(parsed_eval, f.name), f.name
+    defaults = RunOptions()
+    for f in fields:  # left alone, a field keeps its declared default (or the world's)
+        declared = getattr(defaults, f.name)
+        if declared is not None:
+            assert getattr(parsed_run, f.name) == declared, f.name
+
+
+def test_every_planner_parameter_is_a_dotted_flag_of_both() -> None:
+    run, ev = _flags(_subparser("run")), _flags(_subparser("eval"))
+    names = list(planner_fields())
+    for key in ("sampling.sigma", "sampling.w_vlm", "cost.repulsion_radius", "mppi_gamma"):
+        assert key in names
+    for key in names:
+        assert f"--planner.{key}" in run and f"--planner.{key}" in ev
+
+
+def test_flags_beat_the_config_file_which_beats_the_defaults(tmp_path: Path) -> None:
+    toml = tmp_path / "run.toml"
+    toml.write_text(
+        'env = "toy"\nnum_samples = 6\nhorizon = 2\n[planner.sampling]\nsigma = [0.25]\n'
+    )
+    args = build_parser().parse_args(["run", "--config", str(toml), "--horizon", "3"])
+    config = episode_config(args)
+    assert (config.env, config.num_samples, config.horizon) == ("toy", 6, 3)
+    assert config.planner == {"sampling.sigma": [0.25]}
+    js = tmp_path / "eval.json"
+    js.write_text(json.dumps({"num_samples": 5, "planner": {"cost.repulsion_radius": 0.3}}))
+    args = build_parser().parse_args(
+        ["eval", "--suite", "toy", "--config", str(js), "--planner.mppi_gamma", "0.1"]
+    )
+    config = eval_config(args)
+    assert config.num_samples == 5
+    assert config.planner == {"cost.repulsion_radius": 0.3, "mppi_gamma": 0.1}
+
+
+def test_bad_config_files_and_overrides_name_the_problem(tmp_path: Path) -> None:
+    bad = tmp_path / "bad.json"
+    bad.write_text('{"num_sample": 3}')
+    with pytest.raises(ValueError, match="unknown options \\['num_sample'\\]"):
+        episode_config(build_parser().parse_args(["run", "--config", str(bad)]))
+    bad.write_text("{not json")
+    with pytest.raises(ValueError, match="not valid"):
+        episode_config(build_parser().parse_args(["run", "--config", str(bad)]))
+    args = build_parser().parse_args(["run", "--env", "toy", "--planner.sampling.horizon", "x"])
+    with pytest.raises(ValueError, match=r"sampling\.horizon"):
+        episode_config(args)
+
+
+def test_the_vp2_preset_is_accepted_where_its_axes_fit() -> None:
+    config = episode_config(build_parser().parse_args(["run", "--preset", "vp2"]))
+    assert config.preset == "vp2"
