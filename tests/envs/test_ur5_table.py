@@ -9,7 +9,7 @@ os.environ.setdefault("MUJOCO_GL", "egl")
 import numpy as np
 import pytest
 
-from vlmpc.envs.base import Env
+from vlmpc.envs.base import Env, Simulator
 from vlmpc.envs.ur5_solvers import run_solver
 from vlmpc.envs.ur5_table import TASKS, UR5TableEnv, instructions, tablecloth_for_trial
 from vlmpc.envs.ur5_tasks import TEMPLATES, default_instruction
@@ -26,7 +26,7 @@ def envs():
 
 def test_protocol_and_action_space(envs):
     env = envs["put_banana"]
-    assert isinstance(env, Env)
+    assert isinstance(env, Env) and isinstance(env, Simulator)
     assert env.action_space is TOOL_SPACE
     obs = env.reset(seed=0)
     assert obs.image.shape == (64, 64, 3) and obs.image.dtype == np.uint8

@@ -77,7 +77,7 @@ from vlmpc.envs.ur5_tasks import (
 )
 from vlmpc.envs.ur5_view import Frames, geoms_by_entity, privileged_info, segmentation_boxes
 from vlmpc.robots.tool_space import METRES_PER_UNIT, TOOL_SPACE
-from vlmpc.types import Box, Observation, Task
+from vlmpc.types import Box, Observation, Privileged, Task
 
 __all__ = [
     "EPISODE_STEPS",
@@ -517,7 +517,12 @@ class UR5TableEnv:
         priv = self.privileged()
         t2 = time.perf_counter()
         self.last_step_timing.update(render=t1 - t0, privileged=t2 - t1)
-        return Observation(image=image, state=self.get_state(), step=self.steps, privileged=priv)
+        return Observation(
+            image=image,
+            state=self.get_state(),
+            step=self.steps,
+            privileged=Privileged.from_mapping(priv),
+        )
 
     def close(self) -> None:
         self._frames.close()

@@ -15,6 +15,7 @@ from typing import Any
 
 import numpy as np
 
+from vlmpc.config import PlannerConfig, SamplingConfig
 from vlmpc.envs.ur5_solvers import ORACLE_GUIDES
 from vlmpc.envs.ur5_tasks import TASKS, TEMPLATES, check_task, task_for_instruction
 from vlmpc.robots.tool_space import TOOL_SPACE
@@ -35,6 +36,15 @@ MAX_STEPS = 60  # = ur5_table.EPISODE_STEPS (not imported: that module loads MuJ
 INSTRUCTIONS: dict[str, str] = {t: TEMPLATES[t][0] for t in TASKS}
 WORKSPACE_LOW = np.array([0.30, -0.35, 0.03])
 WORKSPACE_HIGH = np.array([0.80, 0.35, 0.30])
+
+# Preset "ur5": the cpu preset (N = 40, T = 4, AR(1) β = 0.5, σ = 0.5 on dx, dy, dz) with σ = 0.1
+# on the gripper, so that the sampled gripper follows φ_s's answer. With σ = 0.5 there, where φ_s
+# says "close" and μ_sub still says "open" the samples reopen the jaws right after a grasp: with
+# the oracle and the simulator predictor, put_banana instance 0 failed within 60 steps at σ = 0.5
+# (the jaws opened again one step after closing on the banana) and succeeded after 52 at 0.1.
+PRESET = PlannerConfig(
+    sampling=SamplingConfig(num_samples=40, horizon=4, sigma=(0.5, 0.5, 0.5, 0.1), ar_beta=0.5)
+)
 
 # Camera in front of the platform facing the robot (paper Fig. 7): world +y is image right.
 AXIS_HINTS: dict[str, str] = {
@@ -209,6 +219,9 @@ SPEC = _register(
         instructions=INSTRUCTIONS,
         build=_build,
         default_task="put_banana",
+        presets=("ur5", "cpu", "paper"),
+        default_preset="ur5",
+        planner_presets={"ur5": PRESET},
         max_steps=MAX_STEPS,
         image_size=IMAGE_SIZE,
         goals_dir="goals/ur5_table",
