@@ -26,9 +26,9 @@ tool target (3), grip open (1), attached object (1: −1 none, else index in ``G
 pose in the hand (7), lamp on (1), tablecloth index (1), water patch centre (2, a static body),
 wiped mask (``WATER_GRID``², zeros without water). Restoring it reproduces the world exactly.
 
-A non-finite physics state (or MuJoCo's reset after a bad qpos, qvel or qacc) ends the episode: that step and
-every later one return ``success=False`` with ``info["unstable"] = info["done"] = True``, the
-world restored to its last finite state; ``reset`` clears it.
+A non-finite physics state (or MuJoCo's reset after a bad qpos, qvel or qacc) ends the episode:
+that step and every later one return ``success=False`` with ``info["unstable"] =
+info["done"] = True``, the world restored to its last finite state; ``reset`` clears it.
 
 ``Observation.privileged`` (for the oracle VLM) holds the scripted solver's waypoint, grip and
 sub-goal, the interference objects, segmentation boxes and "success"; the keys are listed in
