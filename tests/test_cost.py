@@ -62,6 +62,19 @@ def test_knowledge_cost_eq12_hand_values() -> None:
     np.testing.assert_allclose(terms.total, [1.15])
 
 
+def test_attraction_vertical_weight_shrinks_the_image_vertical_gap() -> None:
+    # e (0, 0), s (40, 30): gap (0.8, 0.6) diag; with the vertical part halved, (0.8, 0.3)
+    tr = _tracks([[(0, 0), (40, 30)]])
+    half = knowledge_cost(tr, CostConfig(attraction_vertical_weight=0.5))
+    np.testing.assert_allclose(half.attraction, [np.hypot(0.8, 0.3)])
+    np.testing.assert_allclose(
+        knowledge_cost(tr, CostConfig(attraction_vertical_weight=0.0)).attraction, [0.8]
+    )
+    np.testing.assert_allclose(knowledge_cost(tr, CostConfig()).attraction, [1.0])  # default
+    with pytest.raises(ValueError, match="attraction_vertical_weight"):
+        CostConfig(attraction_vertical_weight=1.5)
+
+
 def test_nearest_interference_object_repels_and_repulsion_is_bounded() -> None:
     cfg = CostConfig(repulsion_radius=0.2, repulsion_weight=2.0)
     near = [(0, 0), (40, 30), (3, 4)]  # interference at 0.1 diag

@@ -217,11 +217,16 @@ class CostConfig:
             I", bounded and shifted so that it cannot dominate the attraction).
         repulsion_weight: w_I, weight of the repulsion against the attraction ||c(e) − c(s)||.
         lost_penalty: added per predicted step in which the end effector's track is lost.
+        attraction_vertical_weight: weight of the image-vertical component of the attraction
+            ||c(e) − c(s)|| (1 = eq. 12's plain 2-D distance). A camera looking down at a desk
+            maps both height and depth onto the image's vertical axis, so the 2-D distance to
+            an object beside the hand is lowered by lifting the hand over it (issue 19).
     """
 
     repulsion_radius: float = 0.15
     repulsion_weight: float = 1.0
     lost_penalty: float = 0.1
+    attraction_vertical_weight: float = 1.0
 
     def __post_init__(self) -> None:
         _check(
@@ -241,6 +246,12 @@ class CostConfig:
             "CostConfig.lost_penalty",
             "in [0, 10]",
             self.lost_penalty,
+        )
+        _check(
+            0.0 <= self.attraction_vertical_weight <= 1.0,
+            "CostConfig.attraction_vertical_weight",
+            "in [0, 1]",
+            self.attraction_vertical_weight,
         )
 
 

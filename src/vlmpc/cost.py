@@ -4,7 +4,8 @@
   of each predicted frame against the goal image, both in [0, 1].
 - ``knowledge_cost`` (eq. 12), on tracked boxes (order: end effector e, sub-goal s, interference
   I_1..I_m), with distances between box centres divided by the frame diagonal:
-  C_VLM^n = Σ_τ [ ||c(e) − c(s)|| + w_I·(ρ − min(min_k ||c(e) − c(I_k)||, ρ)) + p·lost_e ].
+  C_VLM^n = Σ_τ [ ||c(e) − c(s)|| + w_I·(ρ − min(min_k ||c(e) − c(I_k)||, ρ)) + p·lost_e ];
+  ``CostConfig.attraction_vertical_weight`` < 1 shrinks the attraction's image-vertical part.
   Several interference objects: only the NEAREST one repels at each step, so adding far objects
   changes nothing. The repulsion is bounded: it is zero beyond ρ and at most w_I·ρ per step; it
   equals eq. 12's "− ||c(e) − c(I)||" up to a constant inside ρ. Lost boxes keep their last
@@ -114,7 +115,8 @@ def knowledge_cost(tracked: TrackResult, config: CostConfig) -> KnowledgeTerms:
     diag = float(np.hypot(h, w))
     centres = (boxes[..., :2] + boxes[..., 2:]) / (2.0 * diag)  # (N, T, K, 2) normalised
     e, s, obstacles = centres[:, :, 0], centres[:, :, 1], centres[:, :, 2:]
-    attraction = np.linalg.norm(e - s, axis=-1).sum(axis=1)  # (N,)
+    gap = (e - s) * np.array([1.0, config.attraction_vertical_weight])  # image (u, v)
+    attraction = np.linalg.norm(gap, axis=-1).sum(axis=1)  # (N,)
     if obstacles.shape[2] > 0:
         nearest = np.linalg.norm(e[:, :, None] - obstacles, axis=-1).min(axis=2)  # (N, T)
         rho = config.repulsion_radius
