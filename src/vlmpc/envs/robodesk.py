@@ -1,7 +1,7 @@
 """RoboDesk under the VP² protocol (REFERENCE.md §1).
 
-`PatchedRoboDesk` subclasses upstream ``robodesk.RoboDesk`` and fixes its three bugs without
-touching the installed package:
+`PatchedRoboDesk` (built by `make_patched_robodesk`, in `robodesk_render`) subclasses upstream
+``robodesk.RoboDesk`` and fixes its three bugs without touching the installed package:
 
 1. ``_get_obs()['qpos_objects']`` returned ``qvel[9:]``; we return ``qpos[9:]``.
 2. ``reset()`` stored the objects' start positions as live views of ``xpos``, so "the other
@@ -10,12 +10,13 @@ touching the installed package:
 
 `RoboDeskEnv` wraps it behind the `Env` protocol: seeded starts from our own generator, the VP²
 camera and crop, configurable render quality, full state save/restore, per-task success tests
-and segmentation boxes of the named scene entities for the privileged oracle.
+and segmentation boxes of the named scene entities for the privileged oracle. Its drawing half
+(appearance, cameras, boxes, projection) is `robodesk_render.RoboDeskView`.
 
-Guide anchors (privileged, for the oracle VLM): the env runs the task's `ScriptedSolver`
-(noise 0) alongside, advanced once per new env step on the observed positions, and publishes its
-current waypoint: ``positions["subgoal_next"]`` (fingertip target, world metres),
-"subgoal_grip" (0 open / 1 closed), "subgoal_wrist" (the waypoint's wrist action),
+Guide anchors (privileged, for the oracle VLM; `robodesk_guide`): the env runs the task's
+`ScriptedSolver` (noise 0) alongside, advanced once per new env step on the observed positions,
+and publishes its current waypoint: ``positions["subgoal_next"]`` (fingertip target, world
+metres), "subgoal_grip" (0 open / 1 closed), "subgoal_wrist" (the waypoint's wrist action),
 "subgoal_object" (the entity whose box is the sub-goal: the button, or the entity in the final
 push or pull; before it, "subgoal_next", the waypoint's own box that `observe` adds to "boxes"),
 "subgoal_fixed" (True for a waypoint: a place, which the tracker must not follow),
@@ -28,198 +29,34 @@ first waypoint).
 
 from __future__ import annotations
 
-import contextlib
-import io
 import os
 import time
-from dataclasses import dataclass, replace
 from typing import Any
 
 os.environ.setdefault("MUJOCO_GL", "egl")
 
 import mujoco as mj
 import numpy as np
-from PIL import Image
 
 from vlmpc.envs.base import StepOutcome
-from vlmpc.envs.robodesk_solvers import ScriptedSolver, Waypoint
+from vlmpc.envs.robodesk_guide import _BLANK, _MOVABLE, WAYPOINT_ENTITY, _Guide
+from vlmpc.envs.robodesk_guide import GUIDE_REACH_M as GUIDE_REACH_M
+from vlmpc.envs.robodesk_guide import WAYPOINT_BOX as WAYPOINT_BOX
+from vlmpc.envs.robodesk_guide import _GuideSolver as _GuideSolver
+from vlmpc.envs.robodesk_guide import _subgoal_is_place as _subgoal_is_place
+from vlmpc.envs.robodesk_guide import _subgoal_object as _subgoal_object
+from vlmpc.envs.robodesk_render import CAMERA as CAMERA
+from vlmpc.envs.robodesk_render import CROP_120 as CROP_120
+from vlmpc.envs.robodesk_render import ENTITIES as ENTITIES
+from vlmpc.envs.robodesk_render import (
+    QUALITY_PRESETS,
+    RenderQuality,
+    RoboDeskView,
+    make_patched_robodesk,
+)
+from vlmpc.envs.robodesk_render import _import_robodesk as _import_robodesk
 from vlmpc.envs.robodesk_world import ACTION_SPACE, NAME, TASKS
-from vlmpc.types import Box, Observation
-
-# VP² camera (REFERENCE.md §1): crop box given for a 120-px render.
-CAMERA = {"distance": 1.8, "azimuth": 90.0, "elevation": -60.0, "lookat": (0.0, 0.535, 1.1)}
-CROP_120 = (16.75, 25.0, 105.0, 88.75)
-
-# Entities with boxes and positions: name -> (kind, MuJoCo name). Boxes come from the
-# segmentation of every geom of the body (or the single geom named).
-ENTITIES: dict[str, tuple[str, str]] = {
-    "end_effector": ("bodies", "panda0_leftfinger,panda0_rightfinger,panda0_link7"),
-    "red_button": ("bodies", "red_button"),
-    "green_button": ("bodies", "green_button"),
-    "blue_button": ("bodies", "blue_button"),
-    "slide_handle": ("geom", "desk_slide_handle"),
-    "drawer_handle": ("geom", "drawer_handle"),
-    "upright_block": ("bodies", "upright_block"),
-    "flat_block": ("bodies", "flat_block"),
-    "ball": ("bodies", "ball"),
-}
-
-
-_MOVABLE = ("upright_block", "flat_block", "ball")
-
-
-def _subgoal_object(task: str) -> str:
-    """The entity whose box is the sub-goal s_t of ``task``."""
-    if task.startswith("push_"):
-        return f"{task.removeprefix('push_')}_button"
-    if task == "open_drawer":
-        return "drawer_handle"
-    if task == "open_slide":
-        return "slide_handle"
-    return task.removesuffix("_off_table")
-
-
-# The sub-goal s_t of φ_C is the entity the hand is to touch or move (a button; a block, the
-# slide or the drawer handle in the final push or pull), and on the way there, the solver's
-# waypoint: a place beside the entity. Boxing the block during the approach drew the end
-# effector onto it, against φ_s's detour to its left side; a place past the desk's edge during
-# the push rewarded lifting the hand over the block, which moves faster than pushing it
-# (measured with the simulator predictor, flat block, instance 0).
-WAYPOINT_ENTITY = "subgoal_next"
-WAYPOINT_BOX = 0.125  # side of the waypoint's box, a fraction of the image side (8 px at 64)
-
-
-def _subgoal_is_place(task: str, phase: int, phases: int) -> bool:
-    """Whether waypoint ``phase`` of ``phases`` is a place to reach rather than the entity."""
-    return not task.startswith("push_") and phase < phases - 1
-
-
-# Distance (m) at which the guide counts a waypoint as reached: ≈ the residual of a sign
-# controller with ±4 cm dead zones (measured: 0.02 stalls the pushes, 0.07 skips block drops).
-GUIDE_REACH_M = 0.05
-
-
-class _GuideSolver(ScriptedSolver):
-    """The scripted solver with every waypoint tolerance at least `GUIDE_REACH_M`."""
-
-    def waypoints(self, pos: dict[str, np.ndarray]) -> list[Waypoint]:
-        return [replace(w, tol=max(w.tol, GUIDE_REACH_M)) for w in super().waypoints(pos)]
-
-
-class _Guide:
-    """The scripted solver's current waypoint of one task, advanced once per env step."""
-
-    def __init__(self, task: str) -> None:
-        self.solver = _GuideSolver(task)
-        self.object = _subgoal_object(task)
-        self.interference = tuple(o for o in _MOVABLE if o != self.object)
-        self.step = -1
-        self.anchors: dict[str, Any] = {}
-        self.place = False
-
-    def reset(self) -> None:
-        self.solver.reset()
-        self.step = -1
-
-    def update(self, step: int, positions: dict[str, np.ndarray]) -> dict[str, Any]:
-        """Privileged guide keys for the observation at ``step`` (repeated calls are cached)."""
-        if step != self.step:
-            self.step = step
-            action = self.solver.act(Observation(image=_BLANK, privileged={"positions": positions}))
-            points = self.solver.waypoints(positions)
-            wp = points[self.solver.phase]
-            self.anchors = {
-                "subgoal_next": np.asarray(wp.target, dtype=np.float64).copy(),
-                "subgoal_grip": 1 if action[4] < 0 else 0,
-                "subgoal_wrist": float(wp.wrist),
-            }
-            self.place = _subgoal_is_place(self.solver.task, self.solver.phase, len(points))
-        return {
-            **self.anchors,
-            "subgoal_object": WAYPOINT_ENTITY if self.place else self.object,
-            "subgoal_fixed": self.place,
-            "interference": self.interference,
-        }
-
-
-@dataclass(frozen=True)
-class RenderQuality:
-    """MuJoCo visual settings that set the cost of a frame (see `vlmpc bench env`).
-
-    Attributes:
-        shadowsize: shadow map side in texels (RoboDesk: 4096).
-        offsamples: MSAA samples of the offscreen buffer (RoboDesk: 4).
-        reflection: planar reflections on.
-    """
-
-    shadowsize: int = 1024
-    offsamples: int = 4
-    reflection: bool = False
-
-
-QUALITY_PRESETS: dict[str, RenderQuality] = {
-    "robodesk": RenderQuality(shadowsize=4096, offsamples=4, reflection=True),
-    "fast": RenderQuality(shadowsize=1024, offsamples=4, reflection=False),
-    "draft": RenderQuality(shadowsize=512, offsamples=0, reflection=False),
-}
-
-
-def _import_robodesk() -> Any:
-    # dm_control's IK logs a warning whenever a target is out of reach; that is routine here.
-    from absl import logging as absl_logging
-
-    absl_logging.set_verbosity(absl_logging.ERROR)
-    try:
-        # gym 0.26 (RoboDesk's base class only) prints an "unmaintained" notice on import.
-        with contextlib.redirect_stderr(io.StringIO()):
-            import gym  # noqa: F401
-        import robodesk
-    except ImportError as err:  # pragma: no cover - depends on the install
-        raise ImportError("RoboDesk is not installed: pip install 'vlmpc[robodesk]'") from err
-    return robodesk
-
-
-def make_patched_robodesk(**kwargs: Any) -> Any:
-    """Upstream RoboDesk with its three bugs fixed by subclassing (see module docstring)."""
-    robodesk = _import_robodesk()
-
-    class PatchedRoboDesk(robodesk.RoboDesk):  # type: ignore[name-defined]
-        def _get_obs(self) -> dict[str, np.ndarray]:
-            obs = super()._get_obs()
-            obs["qpos_objects"] = self.physics.data.qpos[self.num_joints :].copy()  # fix 1
-            obs["end_effector"] = obs["end_effector"].copy()
-            return obs
-
-        def reset(self) -> dict[str, np.ndarray]:
-            obs = super().reset()
-            for name in ("ball", "upright_block", "flat_block"):  # fix 2
-                self.original_pos[name] = self.physics.named.data.xpos[name].copy()
-            return obs
-
-        external_renderer: Any = None  # set by RoboDeskEnv: a persistent, configured camera
-
-        def render(self, mode: str = "rgb_array", resize: bool = True) -> np.ndarray:
-            if self.external_renderer is not None:
-                return self.external_renderer()
-            from dm_control import mujoco as dm_mujoco
-
-            camera = dm_mujoco.Camera(physics=self.physics, height=120, width=120, camera_id=-1)
-            camera._render_camera.distance = CAMERA["distance"]
-            camera._render_camera.azimuth = CAMERA["azimuth"]
-            camera._render_camera.elevation = CAMERA["elevation"]
-            camera._render_camera.lookat[:] = CAMERA["lookat"]
-            image = camera.render(depth=False, segmentation=False)
-            camera._scene.free()
-            if resize:
-                pil = Image.fromarray(image).crop(box=CROP_120)
-                image = np.asarray(
-                    pil.resize(
-                        (self.image_size, self.image_size), resample=Image.Resampling.LANCZOS
-                    )  # fix 3
-                )
-            return image
-
-    return PatchedRoboDesk(**kwargs)
+from vlmpc.types import Observation, Privileged
 
 
 def _success_tests(strict_off_table: bool) -> dict[str, Any]:
@@ -250,7 +87,7 @@ def _success_tests(strict_off_table: bool) -> dict[str, Any]:
     }
 
 
-class RoboDeskEnv:
+class RoboDeskEnv(RoboDeskView):
     """RoboDesk under the VP² protocol, behind the `Env` protocol.
 
     Args:
@@ -314,134 +151,6 @@ class RoboDeskEnv:
         # A copy that is only ever set_state()'d (the simulator predictor's) is never reset:
         # without these, upstream's step raised KeyError once a block left the desk.
         self._remember_start()
-
-    # -- appearance and cameras ------------------------------------------------------------
-    @property
-    def physics(self) -> Any:
-        return self._desk.physics
-
-    def _apply_appearance(self, table_rgb: tuple[float, float, float] | None, light: float) -> None:
-        model = self.physics.model
-        model.vis.quality.shadowsize = self.quality.shadowsize
-        model.vis.quality.offsamples = self.quality.offsamples
-        if table_rgb is not None:
-            if len(table_rgb) != 3 or not all(0.0 <= c <= 1.0 for c in table_rgb):
-                raise ValueError(f"table_rgb must be 3 values in [0, 1], got {table_rgb}")
-            desk = model.name2id("desk", "body")
-            for g in range(model.ngeom):
-                if model.geom_bodyid[g] == desk:
-                    model.geom_matid[g] = -1
-                    model.geom_rgba[g, :3] = table_rgb
-        if not 0.0 <= light <= 3.0:
-            raise ValueError(f"light_scale must be in [0, 3], got {light}")
-        model.light_diffuse[:] *= light
-
-    def _make_camera(self, size: int) -> Any:
-        from dm_control import mujoco as dm_mujoco
-
-        camera = dm_mujoco.Camera(physics=self.physics, height=size, width=size, camera_id=-1)
-        camera._render_camera.distance = CAMERA["distance"]
-        camera._render_camera.azimuth = CAMERA["azimuth"]
-        camera._render_camera.elevation = CAMERA["elevation"]
-        camera._render_camera.lookat[:] = CAMERA["lookat"]
-        camera._scene.flags[mj.mjtRndFlag.mjRND_REFLECTION] = int(self.quality.reflection)
-        return camera
-
-    def _crop(self, px: int) -> tuple[float, float, float, float]:
-        s = px / 120.0
-        return (CROP_120[0] * s, CROP_120[1] * s, CROP_120[2] * s, CROP_120[3] * s)
-
-    def _render_frame(self) -> np.ndarray:
-        if self._camera is None:
-            self._camera = self._make_camera(self._render_px)
-        image = self._camera.render(depth=False, segmentation=False)
-        pil = Image.fromarray(image).crop(self._crop(self._render_px))
-        return np.asarray(pil.resize((self.image_size, self.image_size), Image.Resampling.LANCZOS))
-
-    def _map_entities(self) -> dict[int, str]:
-        model = self.physics.model
-        owner: dict[int, str] = {}
-        for entity, (kind, names) in ENTITIES.items():
-            if kind == "geom":
-                owner[model.name2id(names, "geom")] = entity
-                continue
-            bodies = {model.name2id(n, "body") for n in names.split(",")}
-            for g in range(model.ngeom):
-                if int(model.geom_bodyid[g]) in bodies:
-                    owner[g] = entity
-        return owner
-
-    def _entity_masks(self) -> dict[str, np.ndarray]:
-        """Each entity's visible pixels (bool, box_resolution²) in a segmentation render."""
-        if self._seg_camera is None:
-            self._seg_camera = self._make_camera(self.box_resolution)
-        seg = self._seg_camera.render(segmentation=True)
-        ids = np.where(seg[..., 1] == int(mj.mjtObj.mjOBJ_GEOM), seg[..., 0], -1)
-        return {
-            entity: np.isin(ids, [g for g, e in self._entity_of_geom.items() if e == entity])
-            for entity in ENTITIES
-        }
-
-    def coverage(self, entity: str) -> np.ndarray:
-        """(H, W) float32 in [0, 1]: the fraction of each observation pixel that ``entity``'s
-        visible geoms cover (the segmentation render cropped and area-resampled like a frame)."""
-        if entity not in ENTITIES:
-            raise ValueError(f"entity must be one of {tuple(ENTITIES)}, got {entity!r}")
-        mask = Image.fromarray(self._entity_masks()[entity].astype(np.float32), mode="F")
-        mask = mask.crop(self._crop(self.box_resolution))
-        size = (self.image_size, self.image_size)
-        return np.asarray(mask.resize(size, Image.Resampling.BOX), dtype=np.float32).clip(0, 1)
-
-    def boxes(self) -> dict[str, Box]:
-        """Boxes of the visible `ENTITIES` in pixels of the observation image."""
-        x0, y0, x1, y1 = self._crop(self.box_resolution)
-        sx, sy = self.image_size / (x1 - x0), self.image_size / (y1 - y0)
-        out: dict[str, Box] = {}
-        for entity, mask in self._entity_masks().items():
-            if not mask.any():
-                continue
-            rows, cols = np.nonzero(mask)
-            box = Box(
-                (cols.min() - x0) * sx,
-                (rows.min() - y0) * sy,
-                (cols.max() + 1 - x0) * sx,
-                (rows.max() + 1 - y0) * sy,
-            )
-            if box.x2 <= 0 or box.y2 <= 0 or box.x1 >= self.image_size or box.y1 >= self.image_size:
-                continue
-            out[entity] = box.clip(self.image_size, self.image_size)
-        return out
-
-    def project(self, points: np.ndarray) -> np.ndarray:
-        """Pixels (K, 2) as (x, y) in the observation image of world points (K, 3) in metres.
-
-        The VP² camera's pinhole matrix, then the crop and resize of `_render_frame`; points
-        behind the camera come out as NaN.
-        """
-        pts = np.asarray(points, dtype=np.float64).reshape(-1, 3)
-        if self._seg_camera is None:
-            self._seg_camera = self._make_camera(self.box_resolution)
-        uvw = np.hstack([pts, np.ones((len(pts), 1))]) @ self._seg_camera.matrix.T
-        with np.errstate(divide="ignore", invalid="ignore"):
-            uv = uvw[:, :2] / uvw[:, 2:3]
-        uv[uvw[:, 2] >= 0] = np.nan  # dm_control's matrix gives w < 0 in front of the camera
-        x0, y0, x1, y1 = self._crop(self.box_resolution)
-        scale = np.array([self.image_size / (x1 - x0), self.image_size / (y1 - y0)])
-        return (uv - np.array([x0, y0])) * scale
-
-    def waypoint_box(self, point: np.ndarray) -> Box | None:
-        """A square of side `WAYPOINT_BOX` × image size around ``point`` (world metres).
-
-        A point beyond the image is moved onto its border, so that the box still says in which
-        direction the place lies (the push targets of the off-table tasks lie past the desk's
-        edge, outside the view); None if the point is behind the camera.
-        """
-        uv = self.project(np.asarray(point).reshape(1, 3))[0]
-        if not np.isfinite(uv).all():
-            return None
-        half = 0.5 * WAYPOINT_BOX * self.image_size
-        cx, cy = np.clip(uv, half, self.image_size - half)
-        return Box(cx - half, cy - half, cx + half, cy + half)
 
     # -- state ---------------------------------------------------------------------------
     def positions(self) -> dict[str, np.ndarray]:
@@ -573,7 +282,7 @@ class RoboDeskEnv:
             image=image,
             state=self.vp2_state(),
             step=step,
-            privileged=privileged,
+            privileged=Privileged.from_mapping(privileged),
         )
 
     def step(self, action: np.ndarray) -> StepOutcome:
@@ -605,9 +314,6 @@ class RoboDeskEnv:
 
     def __exit__(self, *exc: object) -> None:
         self.close()
-
-
-_BLANK = np.zeros((1, 1, 3), dtype=np.uint8)
 
 
 def _skip_render() -> np.ndarray:

@@ -26,7 +26,7 @@ from typing import Any
 
 import numpy as np
 
-from vlmpc.control import StepRecord, run_episode
+from vlmpc.control import EpisodeResult, StepRecord, run_episode
 from vlmpc.evaluation.compose import Episode
 from vlmpc.evaluation.video import write_video
 from vlmpc.evaluation.viz import annotate_observation, localization_pairs, plan_figure, write_png
@@ -90,6 +90,145 @@ def _record_to_dict(rec: StepRecord, vlm_calls: int, vlm_s: float, wall_s: float
     }
 
 
+class _StepRecorder:
+    """`run_episode`'s ``on_step``: one summary row per env step, and with ``out`` the video
+    frames and per-step figures.
+
+    Attributes:
+        records: the summary rows.
+        frames: annotated observations for the episode video (only with ``out``).
+        rewards: the world's reward of each recorded state (worlds that score one).
+        first_success_s: seconds from ``start`` to the first successful state, or None.
+    """
+
+    def __init__(
+        self,
+        episode: Episode,
+        out: Path | None,
+        *,
+        figures: bool,
+        plans: bool,
+        scale: int,
+        start: float,
+    ) -> None:
+        self.episode = episode
+        self.out = out
+        self.figures = figures
+        self.plans = plans
+        self.scale = scale
+        self.start = start
+        self.records: list[dict[str, Any]] = []
+        self.frames: list[np.ndarray] = []
+        self.rewards: list[float] = []
+        self.first_success_s: float | None = None
+        self._last = (0, 0.0)  # the VLM's (calls, seconds) at the previous step
+
+    def __call__(self, rec: StepRecord) -> None:
+        episode, vlm = self.episode, self.episode.vlm
+        now = time.perf_counter() - self.start
+        reward = episode.env.observations[-1].privileged.get("reward")
+        if reward is not None:
+            self.rewards.append(float(reward))
+        snap = vlm.snapshot() if vlm is not None else (0, 0.0)
+        row = _record_to_dict(rec, snap[0] - self._last[0], snap[1] - self._last[1], now)
+        self._last = snap
+        if rec.success and self.first_success_s is None:
+            self.first_success_s = now
+        boxes = localization_pairs(rec.plan.localization if rec.plan is not None else None)
+        if rec.plan is not None and self.plans:
+            row["plan"] = plan_to_dict(rec.plan)
+        self.records.append(row)
+        if self.out is None:
+            return
+        shown = episode.env.observations[rec.step]  # the observation the action was taken from
+        caption = f"step {rec.step}" + (" zero" if rec.step == 0 else "")
+        space = episode.env.action_space
+        self.frames.append(
+            annotate_observation(shown.image, boxes, rec.action, space, self.scale, caption)
+        )
+        videos = episode.recorder.last_videos
+        if self.figures and rec.plan is not None and videos is not None:
+            figure = plan_figure(
+                shown.image,
+                episode.goal_image,
+                rec.plan,
+                videos,
+                boxes,
+                title=f"{episode.config.task} step {rec.step}",
+            )
+            write_png(self.out / "steps" / f"step_{rec.step:02d}.png", figure)
+
+
+def _summary(
+    episode: Episode, result: EpisodeResult, recorder: _StepRecorder, wall: float
+) -> dict[str, Any]:
+    """The episode summary (format in the module docstring)."""
+    cfg, vlm = episode.config, episode.vlm
+    summary: dict[str, Any] = {
+        "format_version": SUMMARY_VERSION,
+        "env": cfg.env,
+        "task": cfg.task,
+        "method": cfg.method,
+        "seed": cfg.seed,
+        "instance": cfg.instance,
+        "goal": cfg.goal,
+        **episode.description,
+        "max_steps": cfg.max_steps,
+        "success": result.success,
+        "first_success_step": result.first_success_step,
+        "steps": result.steps,
+        "planned_steps": sum(1 for r in result.records if r.step > 0),
+        "stop_reason": result.stop_reason,
+        "wall_s": round(wall, 4),
+        "time_to_success_s": (
+            None if recorder.first_success_s is None else round(recorder.first_success_s, 4)
+        ),
+        "vlm_calls": vlm.calls if vlm is not None else 0,
+        "vlm_seconds": round(vlm.seconds, 5) if vlm is not None else 0.0,
+        "vlm_questions": (
+            {
+                k: {"calls": q.calls, "seconds": round(q.seconds, 5)}
+                for k, q in vlm.questions.items()
+            }
+            if vlm is not None
+            else {}
+        ),
+        "versions": environment_versions(),
+        "records": recorder.records,
+    }
+    if episode.task.instruction is not None:
+        summary["instruction"] = episode.task.instruction
+    if recorder.rewards:
+        summary["reward"] = round(recorder.rewards[-1], 4)
+        summary["max_reward"] = round(max(recorder.rewards), 4)
+    return summary
+
+
+def _write_files(
+    out: Path,
+    episode: Episode,
+    result: EpisodeResult,
+    frames: list[np.ndarray],
+    summary: dict[str, Any],
+    fps: float,
+    scale: int,
+) -> None:
+    """OUT/episode.mp4 (the recorded frames and the final observation) and OUT/episode.json."""
+    final = result.final_observation
+    frames.append(
+        annotate_observation(
+            final.image,
+            [],
+            None,
+            episode.env.action_space,
+            scale,
+            "final" + (" SUCCESS" if result.success else ""),
+        )
+    )
+    write_video(out / "episode.mp4", frames, fps=fps, scale=1)
+    (out / "episode.json").write_text(json.dumps(summary, indent=1), encoding="utf-8")
+
+
 def play(
     episode: Episode,
     out_dir: Path | str | None = None,
@@ -116,109 +255,23 @@ def play(
         if figures:
             (out / "steps").mkdir(exist_ok=True)
             episode.recorder.keep = True  # the figures show predicted videos
-    space = episode.env.action_space
-    vlm = episode.vlm
-    if vlm is not None:
-        vlm.reset()
-    frames: list[np.ndarray] = []
-    records: list[dict[str, Any]] = []
+    if episode.vlm is not None:
+        episode.vlm.reset()
     start = time.perf_counter()
-    last = (0, 0.0)
-    first_success_s: float | None = None
-    rewards: list[float] = []
-
-    def on_step(rec: StepRecord) -> None:
-        nonlocal last, first_success_s
-        now = time.perf_counter() - start
-        reward = episode.env.observations[-1].privileged.get("reward")
-        if reward is not None:
-            rewards.append(float(reward))
-        snap = vlm.snapshot() if vlm is not None else (0, 0.0)
-        row = _record_to_dict(rec, snap[0] - last[0], snap[1] - last[1], now)
-        last = snap
-        if rec.success and first_success_s is None:
-            first_success_s = now
-        boxes = localization_pairs(rec.plan.localization if rec.plan is not None else None)
-        if rec.plan is not None and plans:
-            row["plan"] = plan_to_dict(rec.plan)
-        records.append(row)
-        if out is None:
-            return
-        shown = episode.env.observations[rec.step]  # the observation the action was taken from
-        caption = f"step {rec.step}" + (" zero" if rec.step == 0 else "")
-        frames.append(annotate_observation(shown.image, boxes, rec.action, space, scale, caption))
-        videos = episode.recorder.last_videos
-        if figures and rec.plan is not None and videos is not None:
-            figure = plan_figure(
-                shown.image,
-                episode.goal_image,
-                rec.plan,
-                videos,
-                boxes,
-                title=f"{cfg.task} step {rec.step}",
-            )
-            write_png(out / "steps" / f"step_{rec.step:02d}.png", figure)
-
+    recorder = _StepRecorder(episode, out, figures=figures, plans=plans, scale=scale, start=start)
     assert cfg.max_steps is not None  # EpisodeConfig resolves the world's default
     result = run_episode(
         episode.env,
         episode.planner,
         episode.task,
-        vlm,
+        episode.vlm,
         cfg.max_steps,
         rng=episode.rng(),
         state=episode.reset_state,
-        on_step=on_step,
+        on_step=recorder,
         keep_plans=plans or out is not None,  # the video draws each step's φ_C boxes
     )
-    wall = time.perf_counter() - start
-    summary: dict[str, Any] = {
-        "format_version": SUMMARY_VERSION,
-        "env": cfg.env,
-        "task": cfg.task,
-        "method": cfg.method,
-        "seed": cfg.seed,
-        "instance": cfg.instance,
-        "goal": cfg.goal,
-        **episode.description,
-        "max_steps": cfg.max_steps,
-        "success": result.success,
-        "first_success_step": result.first_success_step,
-        "steps": result.steps,
-        "planned_steps": sum(1 for r in result.records if r.step > 0),
-        "stop_reason": result.stop_reason,
-        "wall_s": round(wall, 4),
-        "time_to_success_s": None if first_success_s is None else round(first_success_s, 4),
-        "vlm_calls": vlm.calls if vlm is not None else 0,
-        "vlm_seconds": round(vlm.seconds, 5) if vlm is not None else 0.0,
-        "vlm_questions": (
-            {
-                k: {"calls": q.calls, "seconds": round(q.seconds, 5)}
-                for k, q in vlm.questions.items()
-            }
-            if vlm is not None
-            else {}
-        ),
-        "versions": environment_versions(),
-        "records": records,
-    }
-    if episode.task.instruction is not None:
-        summary["instruction"] = episode.task.instruction
-    if rewards:
-        summary["reward"] = round(rewards[-1], 4)
-        summary["max_reward"] = round(max(rewards), 4)
+    summary = _summary(episode, result, recorder, time.perf_counter() - start)
     if out is not None:
-        final = result.final_observation
-        frames.append(
-            annotate_observation(
-                final.image,
-                [],
-                None,
-                space,
-                scale,
-                "final" + (" SUCCESS" if result.success else ""),
-            )
-        )
-        write_video(out / "episode.mp4", frames, fps=fps, scale=1)
-        (out / "episode.json").write_text(json.dumps(summary, indent=1), encoding="utf-8")
+        _write_files(out, episode, result, recorder.frames, summary, fps, scale)
     return summary
