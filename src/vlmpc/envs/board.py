@@ -20,8 +20,8 @@ Frames: the observation is the square planning view (``image_size``², default 9
 the full board width with table above and below — nothing is cropped or squashed. `frame()`
 renders Language Table's 180×320 view. Boxes (privileged, for the oracle) are the projections of
 every geom's vertices through the camera, so they cost no render and ignore occlusion (only the
-effector can cover a block, from above). Frames, projections, boxes and the privileged information are
-`board_view.BoardView`, the half of `BoardEnv` that only looks.
+effector can cover a block, from above). Frames, projections, boxes and the privileged
+information are `board_view.BoardView`, the half of `BoardEnv` that only looks.
 
 ``Observation.privileged`` (for the oracle VLM; metres in the world frame, boxes in pixels of
 ``obs.image``):
