@@ -126,13 +126,19 @@ def _print_speed(s: dict[str, Any]) -> None:
         f"\nspeed: {s['params'] / 1e6:.2f} M params, {s['macs_per_frame'] / 1e9:.3f} GMAC/frame, "
         f"{s['threads']} threads, matrix product {s['matmul_gflops']:.1f} GFLOP/s"
     )
-    print("   N   T  batched ms/step  frames/s  ms/frame  GFLOP/s   loop ms/step  loop frames/s")
+    if "matmul_gflops_per_cpu_s" in s:
+        print(f"matrix product per CPU second: {s['matmul_gflops_per_cpu_s']:.1f} GFLOP/s")
+    print(
+        "   N   T  batched ms/step  frames/s  ms/frame  GFLOP/s   loop ms/step  loop frames/s"
+        "  CPU ms/frame  GFLOP/CPU-s"
+    )
     for r in s["rows"]:
         print(
             f"{r['N']:4d} {r['T']:3d} {r['batched_ms_per_step']:16.0f}"
             f" {r['batched_frames_per_s']:9.1f}"
             f" {r['ms_per_frame']:9.2f} {r['gflops']:8.1f} {r['loop_ms_per_step']:14.0f}"
-            f" {r['loop_frames_per_s']:14.1f}"
+            f" {r['loop_frames_per_s']:14.1f} {r.get('cpu_ms_per_frame', float('nan')):13.2f}"
+            f" {r.get('gflops_per_cpu_s', float('nan')):12.1f}"
         )
 
 

@@ -285,31 +285,36 @@ def count_macs(model: nn.Module, *inputs: torch.Tensor, **kwargs: Any) -> int:
     return total
 
 
-def matmul_gflops(n: int = 1024, reps: int = 10, device: str | torch.device = "cpu") -> float:
-    """Achieved GFLOP/s of an (n x n) @ (n x n) float32 matrix product."""
+def matmul_gflops(
+    n: int = 1024, reps: int = 10, device: str | torch.device = "cpu", cpu_time: bool = False
+) -> float:
+    """Achieved GFLOP/s of an (n x n) @ (n x n) float32 matrix product; with ``cpu_time``, per
+    second of this process's CPU time (on CPU: what one core does when not descheduled)."""
     gen = torch.Generator().manual_seed(0)
     a = torch.rand(n, n, generator=gen).to(device)
     b = torch.rand(n, n, generator=gen).to(device)
     a @ b
-    start = time.perf_counter()
+    clock = time.process_time if cpu_time else time.perf_counter
+    start = clock()
     for _ in range(reps):
         a @ b
     if torch.device(device).type == "cuda":
         torch.cuda.synchronize()
-    return 2 * n**3 * reps / (time.perf_counter() - start) / 1e9
+    return 2 * n**3 * reps / (clock() - start) / 1e9
 
 
-def _time(fn: Any, reps: int = 1, device: torch.device | None = None) -> float:
+def _time(fn: Any, reps: int = 1, device: torch.device | None = None) -> tuple[float, float]:
+    """Wall and process-CPU seconds per call of ``fn`` after a warm-up call."""
     cuda = device is not None and device.type == "cuda"
     fn()  # warm-up at this shape (and compilation, with torch.compile)
     if cuda:
         torch.cuda.synchronize(device)
-    start = time.perf_counter()
+    start, cpu = time.perf_counter(), time.process_time()
     for _ in range(reps):
         fn()
     if cuda:  # kernels run asynchronously: wait for the last one
         torch.cuda.synchronize(device)
-    return (time.perf_counter() - start) / reps
+    return (time.perf_counter() - start) / reps, (time.process_time() - cpu) / reps
 
 
 def speed_report(
@@ -333,19 +338,23 @@ def speed_report(
         run_all_blocks=pred.run_all_blocks,
     )
     gflops_mm = matmul_gflops(device=pred.device)
+    # CPU-time rates: other processes on shared cores stretch wall time, much less CPU time
+    gflops_mm_cpu = matmul_gflops(device=pred.device, cpu_time=True)
     rows = []
     for n in samples:
         cand = rng.uniform(-1, 1, size=(n, horizon, dim)).astype(np.float32)
         center = np.asarray(pred.action_norm.center, np.float32)
         cand = center + cand * np.asarray(pred.action_norm.scale, np.float32)
-        batched = _time(lambda cand=cand: pred.rollout(context, past, cand), device=pred.device)
+        batched, batched_cpu = _time(
+            lambda cand=cand: pred.rollout(context, past, cand), device=pred.device
+        )
         m = min(loop_samples, n)
 
         def loop(cand: np.ndarray = cand, m: int = m) -> None:
             for i in range(m):
                 pred.rollout(context, past, cand[i : i + 1])
 
-        looped = _time(loop, device=pred.device) * n / m
+        looped = _time(loop, device=pred.device)[0] * n / m
         fps = n * horizon / batched
         rows.append(
             {
@@ -358,12 +367,15 @@ def speed_report(
                 "loop_frames_per_s": n * horizon / looped,
                 "loop_measured_on": m,
                 "gflops": 2 * macs * fps / 1e9,
+                "cpu_ms_per_frame": 1000 * batched_cpu / (n * horizon),
+                "gflops_per_cpu_s": 2 * macs * n * horizon / max(batched_cpu, 1e-9) / 1e9,
             }
         )
     return {
         "macs_per_frame": macs,
         "params": sum(p.numel() for p in pred.model.parameters()),
         "matmul_gflops": gflops_mm,
+        "matmul_gflops_per_cpu_s": gflops_mm_cpu,
         "threads": torch.get_num_threads(),
         "rows": rows,
     }
