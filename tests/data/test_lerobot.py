@@ -119,3 +119,6 @@ def test_cli_import(v3, tmp_path, capsys):
     assert "2 episodes (22 frames) written" in capsys.readouterr().out
     assert main([*argv, "--camera", "nope"]) == 2
     assert "--camera 'nope'" in capsys.readouterr().err
+    assert main(["import", "lerobot", str(v3)]) == 0  # no --camera: what is there
+    listing = capsys.readouterr().out
+    assert "v3.0, 10 fps, 3 episodes" in listing and CAMERA in listing and "gripper" in listing

@@ -14,6 +14,7 @@ Examples::
         --action-keys "observation.state[0]=dx" "observation.state[1]=dy" --absolute dx dy \\
         --out data/ds
 
+Without --camera it lists the dataset's cameras and features (names, shapes) and stops.
 The store (one memory-mapped .npy per array and episode) is what `vlmpc train --data` reads;
 a dataset larger than RAM trains from it. Rerunning an interrupted import resumes it. Episodes
 with a corrupt or missing video, or too short to train on, are skipped and listed.
@@ -28,8 +29,12 @@ from pathlib import Path
 def add_arguments(p: argparse.ArgumentParser) -> None:
     p.add_argument("format", choices=["lerobot"], help="dataset layout")
     p.add_argument("path", type=Path, help="dataset directory (holding meta/info.json)")
-    p.add_argument("--camera", required=True, help="camera feature, e.g. observation.image")
-    p.add_argument("--out", type=Path, required=True, help="episode store to write")
+    p.add_argument(
+        "--camera",
+        default=None,
+        help="camera feature, e.g. observation.image (omitted: list the dataset's features)",
+    )
+    p.add_argument("--out", type=Path, default=None, help="episode store to write")
     p.add_argument(
         "--action-keys",
         nargs="+",
@@ -50,8 +55,25 @@ def add_arguments(p: argparse.ArgumentParser) -> None:
     p.add_argument("--no-progress", action="store_true", help="no progress bar")
 
 
+def _describe(path: Path) -> int:
+    from vlmpc.data.lerobot import LeRobotDataset
+
+    ds = LeRobotDataset(path)
+    print(f"{path}: LeRobot {ds.version}, {ds.fps:g} fps, {len(ds.episodes())} episodes")
+    for key, feat in ds.features.items():
+        names = feat.get("names")
+        print(f"  {key:<40} {feat.get('dtype', '?'):<8} {feat.get('shape')} {names or ''}")
+    print("pass --camera KEY --out DIR (and --action-keys 'KEY[I]=NAME' ...) to import")
+    return 0
+
+
 def run(args: argparse.Namespace) -> int:
     from vlmpc.data.lerobot_import import import_lerobot
+
+    if args.camera is None:
+        return _describe(args.path)
+    if args.out is None:
+        raise ValueError("--out is needed to import (omit --camera to list the features)")
 
     bar, progress = None, None
     if not args.no_progress:
