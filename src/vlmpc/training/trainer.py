@@ -26,6 +26,7 @@ import torch
 
 from vlmpc.data.effector import union_boxes
 from vlmpc.data.windows import ClipBatch, WindowSet
+from vlmpc.devices import keep_freed_memory
 from vlmpc.prediction.checkpoint import load_checkpoint, save_checkpoint
 from vlmpc.prediction.dmvfn_act import DMVFNAct
 from vlmpc.prediction.metrics import box_masks, psnr
@@ -151,6 +152,7 @@ class Trainer:
             raise ValueError(
                 f"data frames are {train_set.image_shape}, the model expects ({size}, {size}, 3)"
             )
+        keep_freed_memory()  # activations freed and page-faulted back every step (devices.py)
         self.dist = dist or Distributed()
         self.device = self.dist.device_for(torch.device(device))
         self.model = model.to(self.device)
