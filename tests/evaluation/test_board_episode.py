@@ -52,21 +52,21 @@ def test_board_config_errors(kwargs: dict[str, Any], message: str) -> None:
 
 
 def test_board_dmvfn_refuses_robodesk_weights() -> None:
-    from vlmpc.prediction.rollout import SHIPPED_CHECKPOINTS
+    from vlmpc.worlds import get_world
 
-    robodesk = str(SHIPPED_CHECKPOINTS["robodesk"])
+    robodesk = str(get_world("robodesk").checkpoint)
     with pytest.raises(ValueError, match="5 action axes; board has 2"):
         build_episode(EpisodeConfig(env="board", predictor="dmvfn", checkpoint=robodesk, **TINY))
 
 
 def test_board_dmvfn_default_is_the_shipped_board_checkpoint() -> None:
     from vlmpc.prediction.checkpoint import checkpoint_identity
-    from vlmpc.prediction.rollout import SHIPPED_CHECKPOINTS
+    from vlmpc.worlds import get_world
 
     episode = build_episode(EpisodeConfig(env="board", predictor="dmvfn", **TINY))
     try:
         assert episode.env.image_size == 64
-        shipped = checkpoint_identity(SHIPPED_CHECKPOINTS["board"])
+        shipped = checkpoint_identity(get_world("board").checkpoint)
         assert episode.description["checkpoint_id"] == shipped
         assert shipped["world"] == "board"
     finally:

@@ -6,7 +6,7 @@ import torch
 from vlmpc.prediction.checkpoint import checkpoint_identity, load_checkpoint, save_checkpoint
 from vlmpc.prediction.dmvfn_act import DMVFNAct, DMVFNActConfig
 from vlmpc.prediction.normalization import ActionNorm
-from vlmpc.prediction.rollout import DEFAULT_CHECKPOINT, DMVFNActPredictor
+from vlmpc.prediction.rollout import DMVFNActPredictor, checkpoint_dir
 
 CFG = DMVFNActConfig(image_size=32, width=0.25, rgb_head_width=8, action_dim=2, use_router=True)
 
@@ -150,19 +150,22 @@ def test_no_temporary_files_left(tmp_path) -> None:
 
 
 def test_load_default_gives_clear_error_when_absent(tmp_path, monkeypatch) -> None:
-    from vlmpc.prediction import rollout
+    from dataclasses import replace
 
-    monkeypatch.setitem(rollout.SHIPPED_CHECKPOINTS, "board", tmp_path / "absent")
-    with pytest.raises(FileNotFoundError, match="vlmpc train --data data/board"):
+    from vlmpc import worlds
+
+    board = worlds.get_world("board")
+    monkeypatch.setitem(worlds._REGISTRY, "board", replace(board, checkpoint=tmp_path / "absent"))
+    with pytest.raises(FileNotFoundError, match="vlmpc train --data DATA"):
         DMVFNActPredictor.load_default(world="board")
-    with pytest.raises(ValueError, match="world must be one of"):
+    with pytest.raises(ValueError, match="world must be one of the worlds"):
         DMVFNActPredictor.load_default(world="kitchen")
 
 
 def test_shipped_checkpoints_load() -> None:
     for world, dims in (("robodesk", 5), ("board", 2)):
         assert DMVFNActPredictor.load_default(world=world).action_dim == dims
-    assert DEFAULT_CHECKPOINT.name == "robodesk"
+    assert checkpoint_dir(None).name == "robodesk"  # the default world's
 
 
 def test_action_norm() -> None:

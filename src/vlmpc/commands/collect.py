@@ -14,9 +14,11 @@ from __future__ import annotations
 import argparse
 import time
 
+from vlmpc.worlds import DEFAULT_WORLD
+
 
 def add_arguments(p: argparse.ArgumentParser) -> None:
-    p.add_argument("--env", default="robodesk", help="world (default robodesk)")
+    p.add_argument("--env", default=DEFAULT_WORLD, help=f"world (default {DEFAULT_WORLD})")
     p.add_argument("--out", required=True, help="episode store directory")
     p.add_argument("--episodes", type=int, default=400, help="total episodes (default 400)")
     p.add_argument("--length", type=int, default=20, help="actions per episode (default 20)")

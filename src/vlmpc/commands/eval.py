@@ -32,10 +32,11 @@ from vlmpc.commands.options import (
 )
 from vlmpc.config import METHODS
 from vlmpc.evaluation.options import RunOptions
+from vlmpc.worlds import DEFAULT_WORLD
 
 
 def add_arguments(p: argparse.ArgumentParser) -> None:
-    p.add_argument("--suite", default="robodesk", help="the world (default robodesk)")
+    p.add_argument("--suite", default=DEFAULT_WORLD, help=f"the world (default {DEFAULT_WORLD})")
     p.add_argument("--tasks", default="all", help="'all' or comma-separated task names")
     p.add_argument("--instances", type=int, default=30, help="instances per task (VP²: 30)")
     p.add_argument(
@@ -97,9 +98,8 @@ def run(args: argparse.Namespace) -> int:
     import shlex
     import sys
 
-    from vlmpc.evaluation.runner import Job, run_eval
-
     from vlmpc.atomic import check_writable_dir
+    from vlmpc.evaluation.runner import Job, run_eval
 
     config = eval_config(args)
     check_writable_dir(args.out, "--out")

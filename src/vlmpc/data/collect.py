@@ -22,7 +22,7 @@ import numpy as np
 
 from vlmpc.data.episodes import Episode, EpisodeStore
 from vlmpc.types import ActionSpace, Observation
-from vlmpc.worlds import get_world
+from vlmpc.worlds import DEFAULT_WORLD, get_world
 
 
 @dataclass(frozen=True)
@@ -45,7 +45,7 @@ class CollectConfig:
     seed: int = 0
     image_size: int = 64
     quality: str = "fast"
-    world: str = "robodesk"
+    world: str = DEFAULT_WORLD
 
     def __post_init__(self) -> None:
         spec = get_world(self.world, "--env")

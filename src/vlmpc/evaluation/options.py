@@ -18,7 +18,7 @@ from dataclasses import dataclass, field, fields
 from typing import Any
 
 from vlmpc.config import METHODS, PlannerConfig, apply_overrides
-from vlmpc.worlds import WorldSpec, get_world
+from vlmpc.worlds import DEFAULT_WORLD, WorldSpec, get_world
 
 __all__ = [
     "GENERIC_PRESETS",
@@ -148,7 +148,7 @@ class EpisodeConfig(RunOptions):
         vlm_cache: reply cache directory for network VLMs (shared by parallel episodes).
     """
 
-    env: str = field(default="robodesk", metadata=_opt("world"))
+    env: str = field(default=DEFAULT_WORLD, metadata=_opt("world"))
     task: str | None = field(default=None, metadata=_opt("task (world default)"))
     method: str = field(default="vlmpc", metadata=_opt("planner method", choices=METHODS))
     instance: int = field(default=0, metadata=_opt("goal instance j (or reset seed)"))

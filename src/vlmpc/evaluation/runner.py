@@ -49,7 +49,7 @@ from vlmpc.evaluation.options import RunOptions, options_of, resolve_options
 from vlmpc.evaluation.parallel import _drain_ray as _drain_ray
 from vlmpc.evaluation.parallel import _init_worker, _run_pool, _run_ray
 from vlmpc.versions import environment_versions
-from vlmpc.worlds import get_world
+from vlmpc.worlds import DEFAULT_WORLD, get_world
 
 __all__ = [
     "EVAL_VERSION",
@@ -90,7 +90,7 @@ class EvalConfig(RunOptions):
     resolved here so that run.json records it).
     """
 
-    suite: str = "robodesk"
+    suite: str = DEFAULT_WORLD
     tasks: tuple[str, ...] = ()
     instances: int = 30
     seeds: tuple[int, ...] = (1,)

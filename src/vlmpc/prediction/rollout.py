@@ -24,9 +24,7 @@ from vlmpc.prediction.dmvfn_act import DMVFNAct
 from vlmpc.prediction.normalization import ActionNorm
 
 __all__ = [
-    "DEFAULT_CHECKPOINT",
     "PRECISIONS",
-    "SHIPPED_CHECKPOINTS",
     "DMVFNActPredictor",
     "autoregressive_rollout",
     "checkpoint_dir",
@@ -34,21 +32,18 @@ __all__ = [
 
 PRECISIONS = ("fp32", "bf16")
 
-_ASSETS = Path(__file__).resolve().parent.parent / "assets" / "checkpoints"
-SHIPPED_CHECKPOINTS: dict[str, Path] = {
-    "robodesk": _ASSETS / "robodesk",
-    "board": _ASSETS / "board",
-}
-DEFAULT_CHECKPOINT = SHIPPED_CHECKPOINTS["robodesk"]
 
-
-def checkpoint_dir(spec: str | Path | None, world: str = "robodesk") -> Path:
+def checkpoint_dir(spec: str | Path | None, world: str | None = None) -> Path:
     """The directory a checkpoint argument names: None or "default" is the one shipped for
-    ``world``; anything else is a path."""
+    ``world`` (a registered world, `vlmpc.worlds`; None = the default world); anything else is a
+    path."""
     if spec is None or str(spec) == "default":
-        if world not in SHIPPED_CHECKPOINTS:
-            raise ValueError(f"world must be one of {sorted(SHIPPED_CHECKPOINTS)}, got {world!r}")
-        return SHIPPED_CHECKPOINTS[world]
+        from vlmpc.worlds import DEFAULT_WORLD, get_world
+
+        shipped = get_world(world or DEFAULT_WORLD, "world").checkpoint
+        if shipped is None:
+            raise ValueError(f"the world {world!r} ships no DMVFN-Act checkpoint")
+        return shipped
     return Path(spec)
 
 
@@ -160,14 +155,14 @@ class DMVFNActPredictor:
 
     @classmethod
     def load_default(
-        cls, device: str | torch.device = "cpu", world: str = "robodesk", **kwargs: Any
+        cls, device: str | torch.device = "cpu", world: str | None = None, **kwargs: Any
     ) -> DMVFNActPredictor:
-        """Loads the checkpoint shipped for ``world`` from ``vlmpc/assets/checkpoints/<world>``."""
+        """Loads the checkpoint shipped for ``world`` (None = the default world)."""
         where = checkpoint_dir(None, world)
         if not (where / "config.json").is_file():
             raise FileNotFoundError(
                 f"no shipped DMVFN-Act checkpoint at {where}; train one with "
-                f"`vlmpc train --data data/{world} --out checkpoints/{world}` and pass it "
+                f"`vlmpc train --data DATA --out checkpoints/{world or 'mine'}` and pass it "
                 "explicitly, or copy it there"
             )
         return cls.load(where, device, **kwargs)
