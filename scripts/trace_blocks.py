@@ -105,6 +105,11 @@ class TracingPlanner:
             "ee": ee.round(4).tolist(),
             "waypoint": target.round(4).tolist(),
             "subgoal_object": priv.get("subgoal_object"),
+            "blocks": {
+                k: np.round(np.asarray(pos[k], dtype=np.float64), 4).tolist()
+                for k in ("flat_block", "upright_block")
+                if k in pos
+            },
             "mu_vlm": np.round(r.mu_vlm, 3).tolist(),
             "mu_sub": np.round(r.mu_sub, 3).tolist(),
             "mu": np.round(r.mu, 3).tolist(),
@@ -146,6 +151,26 @@ class TracingPlanner:
         return row
 
 
+class PlaceWeightVLM:
+    """A VLM whose φ_D answers at most ``w_pixel`` while the world's sub-goal is a fixed place.
+
+    Experiment harness only (the oracle publishes ``privileged["subgoal_fixed"]``): tests
+    whether the pixel cost against the final goal image misleads the approach to a waypoint.
+    """
+
+    def __init__(self, inner: Any, w_pixel: float) -> None:
+        self.inner, self.w_pixel = inner, w_pixel
+
+    def __getattr__(self, name: str) -> Any:
+        return getattr(self.inner, name)
+
+    def choose_weight(self, obs: Observation, task: Task) -> Any:
+        reply = self.inner.choose_weight(obs, task)
+        if obs.privileged.get("subgoal_fixed") is True:
+            return dataclasses.replace(reply, w_pixel=min(reply.w_pixel, self.w_pixel))
+        return reply
+
+
 def main() -> None:
     ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     ap.add_argument("--task", default="flat_block_off_table")
@@ -160,6 +185,7 @@ def main() -> None:
     ap.add_argument("--out", type=Path)
     ap.add_argument("--quiet", action="store_true")
     ap.add_argument("--full", action="store_true", help="also log every sample's costs")
+    ap.add_argument("--place-w-pixel", type=float, help="φ_D's cap while the sub-goal is a place")
     ap.add_argument("--threads", type=int, default=1, help="torch threads")
     args = ap.parse_args()
     torch.set_num_threads(args.threads)
@@ -180,7 +206,10 @@ def main() -> None:
         pconf = override(pconf, path, ast.literal_eval(text))
     if args.oracle_only:
         pconf = oracle_only(pconf)
-    inner = build_planner(pconf, ep.vlm, ep.recorder, ep.env.action_space)
+    vlm: Any = ep.vlm
+    if args.place_w_pixel is not None:
+        vlm = PlaceWeightVLM(vlm, args.place_w_pixel)
+    inner = build_planner(pconf, vlm, ep.recorder, ep.env.action_space)
     tracer = TracingPlanner(inner, full=args.full)
     finals: list[dict[str, Any]] = []
 
@@ -211,6 +240,7 @@ def main() -> None:
         "predictor": args.predictor,
         "oracle_only": args.oracle_only,
         "set": args.set,
+        "place_w_pixel": args.place_w_pixel,
         "success": result.success,
         "first_success_step": result.first_success_step,
         "steps": result.steps,
