@@ -36,6 +36,25 @@ def test_pairs_only_shared_starts_and_counts_each_side() -> None:
     assert rows[-1].task == "all" and (lone_a, lone_b) == (0, 1)
 
 
+def test_runs_on_different_instances_are_never_paired() -> None:
+    import pytest
+
+    a = [{**_ep("reach", 0, True, 4), "instance_sha256": "aa"}, _ep("reach", 1, True, 2)]
+    b = [{**_ep("reach", 0, True, 5), "instance_sha256": "bb"}, _ep("reach", 1, True, 3)]
+    with pytest.raises(ValueError, match="different task instances"):
+        paired_rows(a, b)
+    b[0]["instance_sha256"] = "aa"
+    assert paired_rows(a, b)[0][0].pairs == 2  # same instances (or unrecorded: older runs)
+
+
+def test_episodes_record_their_instance() -> None:
+    from vlmpc.evaluation.compose import EpisodeConfig, build_episode
+
+    one = build_episode(EpisodeConfig(env="toy", task="reach", instance=1)).description
+    two = build_episode(EpisodeConfig(env="toy", task="reach", instance=2)).description
+    assert one["instance_sha256"] != two["instance_sha256"] and len(one["instance_sha256"]) == 16
+
+
 def test_report_against_cli(tmp_path: Path) -> None:
     config = EvalConfig(suite="toy", tasks=("reach",), instances=3, methods=("vlmpc",))
 

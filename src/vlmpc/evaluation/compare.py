@@ -80,6 +80,20 @@ def paired_rows(
     a = {_key(e): e for e in episodes_a}
     b = {_key(e): e for e in episodes_b}
     shared = sorted(a.keys() & b.keys())
+    differ = [
+        k
+        for k in shared
+        if a[k].get("instance_sha256")
+        and b[k].get("instance_sha256")
+        and a[k]["instance_sha256"] != b[k]["instance_sha256"]
+    ]
+    if differ:
+        m, t, s, j = differ[0]
+        raise ValueError(
+            f"the runs hold different task instances under the same names ({len(differ)} of "
+            f"{len(shared)} pairs, e.g. {m}/{t}/seed{s}-inst{j}): their goal files differ, so "
+            "pairing them start by start would compare different starts"
+        )
     rows: list[PairedRow] = []
     for method in dict.fromkeys(k[0] for k in shared):
         mine = [k for k in shared if k[0] == method]

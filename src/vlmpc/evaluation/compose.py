@@ -222,6 +222,8 @@ def build_episode(
     planner = build_planner(pconf, vlm, recorder, env.action_space)
     description = _describe(config, spec, pconf, built.predictor is not None)
     description.update(built.details)
+    description["goals_dir"] = config.goals_dir
+    description["instance_sha256"] = instance_identity(built.start, full)
     return Episode(
         config,
         RecordingEnv(env),
@@ -233,6 +235,18 @@ def build_episode(
         built.start,
         description,
     )
+
+
+def instance_identity(start: np.ndarray, task: Task) -> str:
+    """A short SHA-256 of what defines a task instance: its start state, goal image and
+    instruction (so two runs on differently generated instances are never paired)."""
+    import hashlib
+
+    h = hashlib.sha256(np.ascontiguousarray(start, dtype=np.float64).tobytes())
+    if task.goal_image is not None:
+        h.update(np.ascontiguousarray(task.goal_image).tobytes())
+    h.update((task.instruction or "").encode())
+    return h.hexdigest()[:16]
 
 
 def _make_vlm(config: EpisodeConfig, spec: WorldSpec) -> VLM:
