@@ -320,5 +320,15 @@ def test_the_world_collects_and_finds_the_effector():
         box = spec.effector.box(envs, "segmentation")
         assert box is not None and box == e.boxes()["end_effector"]
         e.close()
+    cover = envs.coverage("end_effector")
+    assert cover.shape == (64, 64) and cover.dtype == np.float32 and cover.sum() > 0
     with pytest.raises(ValueError, match="lengths"):
         spec.effector.restore(envs, np.zeros(7))
+    envs.close()
+    from vlmpc.data.effector import effector_boxes
+
+    e = UR5TableEnv("turn_on_lamp")
+    states = [np.stack([e.reset(seed=s).state for s in (0, 1)])]
+    boxes = effector_boxes(states, "ur5_table", 64)
+    assert len(boxes) == 1 and np.asarray(boxes[0]).shape[0] == 2
+    e.close()

@@ -503,6 +503,14 @@ class UR5TableEnv:
         """Boxes (xyxy pixels of the observation) of the visible entities, from segmentation."""
         return segmentation_boxes(self._frames.geom_ids(self.data, self.image_size), self._entities)
 
+    def coverage(self, entity: str) -> np.ndarray:
+        """(H, W) float32, 1 where ``entity`` (an object or "end_effector") is visible in the
+        observation-size frame, else 0 (one segmentation sample a pixel)."""
+        if entity not in self._entities:
+            raise ValueError(f"entity must be one of {tuple(self._entities)}, got {entity!r}")
+        ids = self._frames.geom_ids(self.data, self.image_size)
+        return np.isin(ids, self._entities[entity]).astype(np.float32)
+
     def privileged(self) -> dict[str, Any]:
         """Simulator knowledge for the oracle VLM (keys in `ur5_view`)."""
         return privileged_info(self)

@@ -185,6 +185,18 @@ class _EffectorEnvs:
         del source  # segmentation only (visible pixels)
         return None if self.active is None else self.active.boxes().get("end_effector")
 
+    def coverage(self, entity: str) -> np.ndarray:
+        """(H, W) float32: 1 where ``entity`` shows in the restored state's frame."""
+        if self.active is None:
+            raise ValueError("restore a state before asking for coverage")
+        return np.asarray(self.active.coverage(entity))
+
+    def close(self) -> None:
+        for env in self.envs.values():
+            env.close()
+        self.envs.clear()
+        self.active = None
+
 
 def _goal_tools() -> GoalTools:
     def generate(*args: Any, **kwargs: Any) -> tuple[Any, int]:
