@@ -122,3 +122,28 @@ def test_vlm_is_asked_for_done_only_when_the_planner_does_not_ask() -> None:
     vlm2 = _DoneVLM()
     run_episode(env, _Planner(np.array([0.5, 0.0])), TASK, vlm2, 3, state=state)  # type: ignore[arg-type]
     assert vlm2.asked == 0
+
+
+def test_the_world_can_end_an_episode_and_the_record_says_why() -> None:
+    from vlmpc.envs.base import StepOutcome
+    from vlmpc.envs.toy import ToyPointEnv
+
+    class Unstable(ToyPointEnv):
+        def step(self, action: np.ndarray) -> StepOutcome:
+            out = super().step(action)
+            if self._step >= 2:
+                out.info.update(unstable=True, done=True)
+            return out
+
+    env = Unstable()
+    env.reset(seed=0)
+    task = env.goal_task()
+    from vlmpc.config import PlannerConfig, SamplingConfig
+    from vlmpc.envs.toy import ToyOracleVLM, ToyPredictor
+    from vlmpc.planner import build_planner
+
+    config = PlannerConfig(sampling=SamplingConfig(num_samples=4, horizon=2))
+    planner = build_planner(config, ToyOracleVLM(), ToyPredictor(env), env.action_space)
+    result = run_episode(env, planner, task, max_steps=10, rng=np.random.default_rng(0))
+    assert result.stop_reason == "world_done" and result.steps == 2 and not result.success
+    assert "the world went unstable" in result.records[-1].notes

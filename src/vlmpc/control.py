@@ -7,8 +7,9 @@ steps, each executing the first action of the plan and carrying μ_sub to the ne
 
 Success: an episode succeeds if ANY recorded state succeeds (after the zero step and after each
 step). The loop stops on success (unless ``stop_on_success=False``, as VP² runs to the limit), on
-the step limit, or when the VLM's φ_s reply says ``done`` (the plan of that step is then not
-executed). The planner's errors (e.g. every sample invalid) propagate.
+the step limit, when the VLM's φ_s reply says ``done`` (the plan of that step is then not
+executed), or when the world ends the episode itself (``info["done"]``, e.g. a simulation that
+went unstable: ``info["unstable"]``, recorded in the step's notes, and the episode a failure). The planner's errors (e.g. every sample invalid) propagate.
 """
 
 from __future__ import annotations
@@ -27,7 +28,7 @@ from vlmpc.vlm.base import VLM
 
 __all__ = ["EpisodeResult", "StepRecord", "run_episode"]
 
-StopReason = Literal["success", "max_steps", "vlm_done"]
+StopReason = Literal["success", "max_steps", "vlm_done", "world_done"]
 
 
 @dataclass
@@ -160,6 +161,7 @@ def run_episode(
         env_s = time.perf_counter() - start
         past = np.stack([past[1], plan.action])
         prev_image, obs, mu_sub = obs.image, outcome.observation, next_mu_sub
+        world_notes = ["the world went unstable"] if outcome.info.get("unstable") else []
         record(
             StepRecord(
                 step=len(records),
@@ -167,12 +169,15 @@ def run_episode(
                 chosen_cost=float(plan.total_cost[plan.chosen]),
                 success=outcome.success,
                 timings={**plan.timings, "env": env_s},
-                notes=list(plan.notes),
+                notes=list(plan.notes) + world_notes,
                 fallbacks=list(plan.fallbacks),
                 w_pixel=plan.w_pixel,
                 plan=plan if keep_plans else None,
             )
         )
+        if outcome.info.get("done") and first_success is None:
+            reason = "world_done"
+            break
     else:
         if first_success is not None and stop_on_success:
             reason = "success"
