@@ -9,7 +9,8 @@ Success: an episode succeeds if ANY recorded state succeeds (after the zero step
 step). The loop stops on success (unless ``stop_on_success=False``, as VP² runs to the limit), on
 the step limit, when the VLM's φ_s reply says ``done`` (the plan of that step is then not
 executed), or when the world ends the episode itself (``info["done"]``, e.g. a simulation that
-went unstable: ``info["unstable"]``, recorded in the step's notes, and the episode a failure). The planner's errors (e.g. every sample invalid) propagate.
+went unstable: ``info["unstable"]``, recorded in the step's notes, and the episode a failure).
+The planner's errors (e.g. every sample invalid) propagate.
 """
 
 from __future__ import annotations
