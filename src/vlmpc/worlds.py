@@ -156,6 +156,26 @@ class GoalTools:
     verify: Callable[[Any], list[int]]
     demo_steps: int = 15
 
+    @classmethod
+    def from_module(cls, module: str, demo_steps: int = 15) -> GoalTools:
+        """The tools of a goal module that defines ``generate_goals``, ``save_goals``,
+        ``load_goals`` and ``verify_goals``, imported only when a tool is used (so that a world's
+        registration stays cheap)."""
+
+        def late(name: str) -> Callable[..., Any]:
+            def call(*args: Any, **kwargs: Any) -> Any:
+                return getattr(importlib.import_module(module), name)(*args, **kwargs)
+
+            return call
+
+        return cls(
+            late("generate_goals"),
+            late("save_goals"),
+            late("load_goals"),
+            late("verify_goals"),
+            demo_steps,
+        )
+
 
 @dataclass(frozen=True)
 class WorldSpec:

@@ -196,30 +196,6 @@ def _project(env: Any, states: np.ndarray) -> np.ndarray:
     return np.asarray(env.project(states[:, -3:]))  # the IK site: the state's last 3 entries
 
 
-def _goal_tools() -> GoalTools:
-    def generate(*args: Any, **kwargs: Any) -> tuple[Any, int]:
-        from vlmpc.envs.robodesk_goals import generate_goals
-
-        return generate_goals(*args, **kwargs)
-
-    def save(directory: str, goals: Any) -> Path:
-        from vlmpc.envs.robodesk_goals import save_goals
-
-        return Path(save_goals(directory, goals))
-
-    def load(directory: str, task: str) -> Any:
-        from vlmpc.envs.robodesk_goals import load_goals
-
-        return load_goals(directory, task)
-
-    def verify(goals: Any) -> list[int]:
-        from vlmpc.envs.robodesk_goals import verify_goals
-
-        return list(verify_goals(goals))
-
-    return GoalTools(generate, save, load, verify, demo_steps=15)
-
-
 SPEC = _register(
     WorldSpec(
         name=NAME,
@@ -248,6 +224,6 @@ SPEC = _register(
         oracle=ORACLE,
         axis_hints=AXIS_HINTS,
         render_quality=True,
-        goal_tools=_goal_tools(),
+        goal_tools=GoalTools.from_module("vlmpc.envs.robodesk_goals", demo_steps=15),
     )
 )

@@ -10,7 +10,6 @@ steps: the scripted solvers need 10–43 (docs/results/ur5_table). The env is
 
 from __future__ import annotations
 
-from pathlib import Path
 from typing import Any
 
 import numpy as np
@@ -198,30 +197,6 @@ class _EffectorEnvs:
         self.active = None
 
 
-def _goal_tools() -> GoalTools:
-    def generate(*args: Any, **kwargs: Any) -> tuple[Any, int]:
-        from vlmpc.envs.ur5_goals import generate_goals
-
-        return generate_goals(*args, **kwargs)
-
-    def save(directory: str, goals: Any) -> Path:
-        from vlmpc.envs.ur5_goals import save_goals
-
-        return Path(save_goals(directory, goals))
-
-    def load(directory: str, task: str) -> Any:
-        from vlmpc.envs.ur5_goals import load_goals
-
-        return load_goals(directory, task)
-
-    def verify(goals: Any) -> list[int]:
-        from vlmpc.envs.ur5_goals import verify_goals
-
-        return verify_goals(goals)
-
-    return GoalTools(generate, save, load, verify, demo_steps=MAX_STEPS)
-
-
 SPEC = _register(
     WorldSpec(
         name=NAME,
@@ -248,7 +223,7 @@ SPEC = _register(
         oracle=ORACLE_GUIDES,
         axis_hints=AXIS_HINTS,
         task_for_instruction=task_for_instruction,
-        goal_tools=_goal_tools(),
+        goal_tools=GoalTools.from_module("vlmpc.envs.ur5_goals", demo_steps=MAX_STEPS),
         validate=_validate,
     )
 )
