@@ -20,7 +20,8 @@ World frame: the robot base stands on the table top at the origin, z up; the arm
   bulb, a spring-loaded push switch on a slide joint, a spot light that is switched on with it),
   ``bottle`` and the ``water`` patch: a grid of flat cells without collision, each made
   invisible (alpha 0, the tablecloth shows) when wiped.
-- **Camera** "front": in front of the platform, facing the robot, looking down at the table.
+- **Camera** "front": in front of the platform, facing the robot, looking down at the table
+  (pose in `ur5_camera`).
 """
 
 from __future__ import annotations
@@ -28,6 +29,8 @@ from __future__ import annotations
 import math
 
 import numpy as np
+
+from vlmpc.envs.ur5_camera import CAMERA_FOVY, CAMERA_POS, CAMERA_TARGET, camera_axes
 
 __all__ = [
     "BOWL_INNER_RADIUS",
@@ -86,10 +89,6 @@ SWITCH_BOX_HALF = (0.035, 0.035, 0.015)
 SWITCH_HALF = (0.025, 0.008)  # radius, half height
 SWITCH_TOP = 2 * SWITCH_BOX_HALF[2] + 2 * SWITCH_HALF[1]  # table -> switch top, unpressed
 
-CAMERA_POS = (1.40, 0.0, 0.95)
-CAMERA_TARGET = (0.52, 0.0, 0.0)
-CAMERA_FOVY = 42.0
-
 
 def _rgb(c: tuple[float, float, float]) -> str:
     return f"{c[0]:.4f} {c[1]:.4f} {c[2]:.4f}"
@@ -97,17 +96,6 @@ def _rgb(c: tuple[float, float, float]) -> str:
 
 def _quat_x(angle: float) -> str:
     return f"{math.cos(angle / 2):.9f} {math.sin(angle / 2):.9f} 0 0"
-
-
-def camera_axes(
-    pos: tuple[float, float, float] = CAMERA_POS, target: tuple[float, float, float] = CAMERA_TARGET
-) -> tuple[np.ndarray, np.ndarray]:
-    """The camera's x (image right) and y (image up) axes in the world, each (3,)."""
-    f = np.asarray(target, dtype=np.float64) - np.asarray(pos, dtype=np.float64)
-    f /= np.linalg.norm(f)
-    x = np.cross(f, np.array([0.0, 0.0, 1.0]))
-    x /= np.linalg.norm(x)
-    return x, np.cross(x, f)
 
 
 def _arm_xml() -> str:

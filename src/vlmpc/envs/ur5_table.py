@@ -2,33 +2,16 @@
 
 Our own MuJoCo world (scene in `ur5_scene`, tasks in `ur5_tasks`, solvers in `ur5_solvers`).
 
-Control (10 Hz): an action (dx, dy, dz, grip) ∈ [−1, 1]⁴ (`TOOL_SPACE`) moves the tool target by
-(dx, dy, dz) · ``METRES_PER_UNIT`` (3 cm), clipped to the workspace ``TOOL_LO``..``TOOL_HI``;
-damped least squares on the "tcp" site Jacobian (position and orientation: the gripper points
-straight down with a fixed yaw) turns the target into six joint set-points, ramped over the
-first ``RAMP_SUBSTEPS`` of ``SUBSTEPS`` physics steps of ``TIMESTEP``. A target the arm cannot
-reach is replaced by the closest pose the IK finds. grip > 0 opens the jaws, ≤ 0 closes them.
+Control (10 Hz, `ur5_step`): an action (dx, dy, dz, grip) ∈ [−1, 1]⁴ (`TOOL_SPACE`) moves the
+tool target by 3 cm a unit within ``TOOL_LO``..``TOOL_HI``; damped least squares IK (the
+gripper points straight down) gives the joint set-points; grip > 0 opens the jaws. Closing them
+on a graspable object (banana, towel) welds it to the hand; a held towel wipes the water cells
+it touches; the lamp latches on once its switch is pressed. A non-finite physics state ends
+the episode (``info["unstable"] = info["done"] = True``, the last finite state restored).
 
-Grasping: closing the jaws (an open → closed change) while a graspable object's grasp point
-(banana: its centre, towel: its middle strip) lies between them welds it to the hand (a MuJoCo
-weld equality, activated with the current relative pose); opening releases it. The towel's
-outer strips swing on their hinges under the held middle strip. This stands in for friction
-grasps of thin cloth, which rigid jaws cannot pinch off a flat table.
-
-Wiping: every ``WIPE_EVERY`` physics steps, a water cell whose centre is within
-``ur5_mechanics.WIPE_REACH`` of a towel strip (an oriented box) while the towel is held becomes
-wiped: it is
-hidden (alpha 0), so the tablecloth shows. The lamp latches on once its switch is pressed
-8 mm deep; the bulb's material turns emissive and a spot light in the shade switches on.
-
-State (`get_state`): MuJoCo's integration state and warm start, then ``EXTRA`` values: the
-tool target (3), grip open (1), attached object (1: −1 none, else index in ``GRASPABLE``), its
-pose in the hand (7), lamp on (1), tablecloth index (1), water patch centre (2, a static body),
-wiped mask (``WATER_GRID``², zeros without water). Restoring it reproduces the world exactly.
-
-A non-finite physics state (or MuJoCo's reset after a bad qpos, qvel or qacc) ends the episode:
-that step and every later one return ``success=False`` with ``info["unstable"] =
-info["done"] = True``, the world restored to its last finite state; ``reset`` clears it.
+State (`get_state`, layout in `ur5_state`): MuJoCo's integration state and warm start, then
+``EXTRA`` values (tool target, grip, held object and its pose in the hand, lamp, tablecloth,
+water patch, wiped mask). Restoring it reproduces the world exactly. Seeded starts: `ur5_start`.
 
 ``Observation.privileged`` (for the oracle VLM) holds the scripted solver's waypoint, grip and
 sub-goal, the interference objects, segmentation boxes and "success"; the keys are listed in
@@ -48,35 +31,44 @@ import numpy as np
 
 from vlmpc.envs.base import StepOutcome
 from vlmpc.envs.ur5_kinematics import Q_SEED, DlsIK
-from vlmpc.envs.ur5_mechanics import GRASPABLE, find_grasp, set_welds, touched_cells
+from vlmpc.envs.ur5_mechanics import GRASPABLE
 from vlmpc.envs.ur5_scene import (
     BOWL_INNER_RADIUS,
     BOWL_WALL_TOP,
-    FINGER_OPEN,
     OBJECTS,
     TABLECLOTHS,
     WATER_GRID,
     build_mjcf,
 )
 from vlmpc.envs.ur5_solvers import ORACLE_GUIDES
+from vlmpc.envs.ur5_start import draw_start
+from vlmpc.envs.ur5_state import EXTRA as EXTRA
+from vlmpc.envs.ur5_state import N_CELLS, STATE_SPEC, pack_state, unpack_state
+from vlmpc.envs.ur5_step import (
+    RAMP_SUBSTEPS,
+    REACH_TOL,
+    SUBSTEPS,
+    TIMESTEP,
+    TOOL_HI,
+    TOOL_LO,
+    control_step,
+)
+from vlmpc.envs.ur5_step import WIPE_EVERY as WIPE_EVERY
 from vlmpc.envs.ur5_tasks import (
     BOTTLE_MAX_TILT_DEG,
     BULB_MIN_PIXELS,
     LIFT_HEIGHT,
-    SWITCH_PRESSED,
     TASKS,
     WIPE_FRACTION,
     check_tablecloth,
     check_task,
     default_instruction,
     instructions,
-    needed_tool_points,
-    sample_layout,
     tablecloth_for_trial,
     task_for_instruction,
 )
 from vlmpc.envs.ur5_view import Frames, geoms_by_entity, privileged_info, segmentation_boxes
-from vlmpc.robots.tool_space import METRES_PER_UNIT, TOOL_SPACE
+from vlmpc.robots.tool_space import TOOL_SPACE
 from vlmpc.types import Box, Observation, Privileged, Task
 
 __all__ = [
@@ -88,20 +80,7 @@ __all__ = [
     "tablecloth_for_trial",
 ]
 
-TIMESTEP = 0.004
-SUBSTEPS = 25  # 25 × 4 ms = 0.1 s: 10 Hz control
-RAMP_SUBSTEPS = 15
 EPISODE_STEPS = 60
-WIPE_EVERY = 5
-TOOL_LO = np.array([0.25, -0.40, 0.012])
-TOOL_HI = np.array([0.85, 0.40, 0.40])
-REACH_TOL = 0.002  # m: IK residual above which a pose counts as unreachable
-N_CELLS = WATER_GRID * WATER_GRID
-EXTRA = 3 + 1 + 1 + 7 + 1 + 1 + 2 + N_CELLS
-
-
-def _yaw_quat(yaw: float) -> np.ndarray:
-    return np.array([np.cos(yaw / 2.0), 0.0, 0.0, np.sin(yaw / 2.0)])
 
 
 class UR5TableEnv:
@@ -118,6 +97,7 @@ class UR5TableEnv:
     """
 
     action_space = TOOL_SPACE
+    _last_good: np.ndarray  # the last finite state (set by every placement, step and restore)
 
     def __init__(
         self,
@@ -169,7 +149,7 @@ class UR5TableEnv:
             dtype=int,
         )
         self._cell_rgba = m.geom_rgba[self._cells].copy() if self._cells.size else None
-        self._state_spec = mj.mjtState.mjSTATE_INTEGRATION | mj.mjtState.mjSTATE_WARMSTART
+        self._state_spec = STATE_SPEC
         self._frames = Frames(m)
         self.render_enabled = True  # False: black frames (solvers, checks that need no pixels)
         self.with_boxes = boxes
@@ -207,46 +187,10 @@ class UR5TableEnv:
 
     # -- state -------------------------------------------------------------------------------
     def get_state(self) -> np.ndarray:
-        size = mj.mj_stateSize(self.model, self._state_spec)
-        phys = np.empty(size, dtype=np.float64)
-        mj.mj_getState(self.model, self.data, phys, self._state_spec)
-        water = self.model.body("water").pos[:2] if "water" in self.objects else np.zeros(2)
-        extra = np.concatenate(
-            [
-                self.tool_target,
-                [float(self.grip_open), float(self.attached)],
-                self.rel,
-                [float(self.lamp_on), float(tuple(TABLECLOTHS).index(self.tablecloth))],
-                water,
-                self.wiped.astype(np.float64),
-            ]
-        )
-        return np.concatenate([phys, extra])
+        return pack_state(self)
 
     def set_state(self, state: np.ndarray) -> None:
-        size = mj.mj_stateSize(self.model, self._state_spec)
-        state = np.asarray(state, dtype=np.float64)
-        if state.shape != (size + EXTRA,):
-            raise ValueError(
-                f"state must have shape ({size + EXTRA},) as from get_state(), got {state.shape}"
-            )
-        mj.mj_setState(self.model, self.data, state[:size], self._state_spec)
-        e = state[size:]
-        self.tool_target = e[0:3].copy()
-        self.grip_open, self.attached = bool(e[3] > 0.5), round(float(e[4]))
-        self.rel = e[5:12].copy()
-        if self.attached >= 0:  # eq_active came with the physics state; the weld pose did not
-            eq = self.model.equality(f"hold_{GRASPABLE[self.attached]}").id
-            self.model.eq_data[eq, 3:10] = self.rel
-        self._set_lamp(bool(e[12] > 0.5))
-        self.set_tablecloth(tuple(TABLECLOTHS)[round(float(e[13]))])
-        if "water" in self.objects:
-            self.model.body("water").pos[:2] = e[14:16]
-        self._set_wiped(e[16:] > 0.5)
-        mj.mj_forward(self.model, self.data)
-        self._version += 1
-        if np.isfinite(state).all():
-            self._last_good = state.copy()
+        unpack_state(self, state)
 
     def _set_lamp(self, on: bool) -> None:
         self.lamp_on = on
@@ -342,143 +286,11 @@ class UR5TableEnv:
             return self.observe()
         rng = np.random.default_rng(seed)
         self.instruction = self._fixed_text or instructions(self.task, rng)
-        while True:
-            poses, overlaps = sample_layout(self.task, rng)
-            self.rejected_starts["overlap"] += overlaps
-            tool = np.array([rng.uniform(0.40, 0.50), rng.uniform(-0.10, 0.10), 0.20])
-            if "bottle" in poses and np.linalg.norm(tool[:2] - poses["bottle"][:2]) < 0.16:
-                self.rejected_starts["overlap"] += 1  # the hand would start over the bottle
-                continue
-            if self._place(poses, tool):
-                break
-            self.rejected_starts["unreachable"] += 1
+        draw_start(self, rng)
         return self.observe()
 
-    def _place(self, poses: dict[str, np.ndarray], tool: np.ndarray) -> bool:
-        """Puts the objects and the arm at a start; False if the arm cannot reach it."""
-        if not all(self.reachable(p) for p in [tool, *needed_tool_points(poses)]):
-            return False
-        m, d = self.model, self.data
-        mj.mj_resetData(m, d)
-        self._clear_extras()
-        self._set_lamp(False)
-        self._set_wiped(np.zeros(N_CELLS, dtype=bool))
-        for name, (x, y, yaw) in poses.items():
-            if name == "water":
-                m.body("water").pos[:2] = (x, y)
-                continue
-            qa, _ = self._free[name]
-            d.qpos[qa : qa + 3] = (x, y, m.body(name).pos[2])
-            d.qpos[qa + 3 : qa + 7] = _yaw_quat(float(yaw))
-        q, _ = self.ik(tool, Q_SEED, iters=80)
-        d.qpos[self._arm_q] = q
-        d.ctrl[:6] = q
-        d.qpos[self._finger_q] = FINGER_OPEN
-        d.ctrl[6:8] = FINGER_OPEN
-        self.tool_target = tool.copy()
-        for _ in range(50):  # let the objects settle on the table (0.2 s)
-            mj.mj_step(m, d)
-        mj.mj_forward(m, d)
-        self._version += 1
-        self._last_good = self.get_state()
-        return True
-
     def step(self, action: np.ndarray) -> StepOutcome:
-        arr = self.action_space.validate(action)
-        act, clipped = self.action_space.clip(arr)
-        if self.failed:
-            return self._failure(act, clipped)
-        t0 = time.perf_counter()
-        if not (np.isfinite(self.data.qpos).all() and np.isfinite(self.data.qvel).all()):
-            return self._fail(act, clipped)
-        warn0 = self._instability_warnings()
-        target = np.clip(self.tool_target + act[:3] * METRES_PER_UNIT, TOOL_LO, TOOL_HI)
-        start = self.data.ctrl[:6].copy()
-        goal, err = self.ik(target, start)
-        if err > REACH_TOL:  # out of reach: aim at the closest pose the IK found
-            target = self.fk(goal)
-        self.tool_target = target
-        want_open = bool(act[3] > 0)
-        if self.grip_open and not want_open:
-            self._try_grasp()
-        elif want_open and not self.grip_open:
-            self.attached = -1
-            self._set_weld()
-        self.grip_open = want_open
-        self.data.ctrl[6:8] = self._finger_target()
-        m, d = self.model, self.data
-        for k in range(self.substeps):
-            d.ctrl[:6] = start + min(1.0, (k + 1) / self.ramp) * (goal - start)
-            mj.mj_step(m, d)
-            if self._cells.size and (k + 1) % WIPE_EVERY == 0:
-                mj.mj_kinematics(m, d)
-                self._wipe()
-            if self._switch >= 0 and not self.lamp_on and d.qpos[self._switch] <= SWITCH_PRESSED:
-                self._set_lamp(True)
-        bad = self._instability_warnings() > warn0
-        if bad or not (np.isfinite(d.qpos).all() and np.isfinite(d.qvel).all()):
-            return self._fail(act, clipped)
-        mj.mj_forward(m, d)
-        self.steps += 1
-        self._version += 1
-        self._last_good = self.get_state()
-        t1 = time.perf_counter()
-        obs = self.observe()
-        self.last_step_timing["physics"] = t1 - t0
-        info = {
-            "clipped": clipped,
-            "action": act,
-            "target": target.copy(),
-            "ik_error": err,
-            "unstable": False,
-            "done": False,
-            "timing": dict(self.last_step_timing),
-        }
-        return StepOutcome(observation=obs, success=self.is_success(), info=info)
-
-    def _instability_warnings(self) -> int:
-        """MuJoCo's count of bad qpos/qvel/qacc events (it resets the data on each of them)."""
-        w = self.data.warning
-        kinds = (
-            mj.mjtWarning.mjWARN_BADQPOS,
-            mj.mjtWarning.mjWARN_BADQVEL,
-            mj.mjtWarning.mjWARN_BADQACC,
-        )
-        return sum(int(w[k].number) for k in kinds)
-
-    def _fail(self, act: np.ndarray, clipped: bool) -> StepOutcome:
-        """Restores the last finite state and ends the episode as a failure."""
-        self.set_state(self._last_good)
-        self.failed = True
-        return self._failure(act, clipped)
-
-    def _failure(self, act: np.ndarray, clipped: bool) -> StepOutcome:
-        self.steps += 1
-        info = {"clipped": clipped, "action": act, "unstable": True, "done": True}
-        return StepOutcome(observation=self.observe(), success=False, info=info)
-
-    def _finger_target(self) -> float:
-        if self.grip_open:
-            return FINGER_OPEN
-        if self.attached >= 0:  # rest the jaws on the held object
-            return 0.012 if GRASPABLE[self.attached] == "banana" else 0.0
-        return 0.0
-
-    def _try_grasp(self) -> None:
-        found = find_grasp(self.model, self.data, self._tcp, tuple(self._free))
-        if found is not None:
-            self.attached, self.rel = found
-            self._set_weld()
-
-    def _set_weld(self) -> None:
-        set_welds(self.model, self.data, tuple(self._free), self.attached, self.rel)
-
-    def _wipe(self) -> None:
-        """Marks the cells a held towel touches (geom poses must be current)."""
-        if self.attached == GRASPABLE.index("towel"):
-            hit = touched_cells(self.model, self.data, self._cells, self._towel_geoms)
-            if np.any(hit & ~self.wiped):
-                self._set_wiped(self.wiped | hit)
+        return control_step(self, action)
 
     # -- frames and privileged information (`ur5_view`) ---------------------------------------
     def held(self) -> str | None:
