@@ -200,7 +200,7 @@ def main() -> None:
         horizon=args.horizon,
     )
     ep = build_episode(cfg)
-    pconf: PlannerConfig = ep.planner.config  # type: ignore[attr-defined]
+    pconf: PlannerConfig = vars(ep.planner)["config"]
     for item in args.set:
         path, _, text = item.partition("=")
         pconf = override(pconf, path, ast.literal_eval(text))
