@@ -51,7 +51,12 @@ def run(args: argparse.Namespace) -> int:
     if args.verify:
         failed = 0
         for t in tasks:
-            goals = tools.load(out, t)
+            try:
+                goals = tools.load(out, t)
+            except FileNotFoundError as err:  # report every task, then fail
+                print(f"{t}: {err}")
+                failed += 1
+                continue
             bad = tools.verify(goals)
             failed += len(bad)
             print(
