@@ -26,6 +26,10 @@ Each model axis comes from one column of one feature (`ActionAxis`, "action[0]=d
 - "level": a set-point such as the gripper (axes named grip / gripper by default); a step takes
   the value at its first row.
 
+RLDS / TFDS episodes of Open X-Embodiment are not read: their readers need tensorflow (and
+tensorflow-datasets), a second deep-learning framework, while the subsets the paper pre-trains on
+are also published in the LeRobot layout that this module reads with pyarrow and ffmpeg.
+
 Import rather than stream: the network trains on 64x64 frames, decoding a 320x240 mp4 costs
 far more than a training step on the 2-core machines this runs on, and random access into
 long-GOP video is slow; decoded once, the frames are 12 KB each in a memory-mapped store.
