@@ -1,13 +1,24 @@
+import json
+import os
+import subprocess
+import sys
+from pathlib import Path
+
 import numpy as np
 import pytest
 
+from vlmpc.envs.robodesk import RoboDeskEnv
 from vlmpc.envs.robodesk_goals import (
     GoalSet,
+    demonstrate,
     generate_goals,
     load_goals,
     save_goals,
     verify_goals,
 )
+
+ARRAYS = ("seeds", "start_states", "goal_states", "goal_images", "solve_steps")
+SHIPPED = Path(__file__).resolve().parents[2] / "goals" / "robodesk"
 
 
 @pytest.fixture(scope="module")
@@ -18,14 +29,23 @@ def goals():
 
 def test_generate_is_deterministic_and_verified(goals, tmp_path):
     again, _ = generate_goals("push_green", count=2, seed=7)
-    np.testing.assert_array_equal(goals.seeds, again.seeds)
-    np.testing.assert_array_equal(goals.goal_images, again.goal_images)
+    for name in ARRAYS:
+        assert np.array_equal(getattr(goals, name), getattr(again, name)), name
     assert goals.goal_images.shape == (2, 64, 64, 3)
     assert np.all(goals.solve_steps < 15)
     assert verify_goals(goals) == []
     save_goals(tmp_path, goals)
     back = load_goals(tmp_path, "push_green")
-    np.testing.assert_array_equal(back.start_states, goals.start_states)
+    for name in ARRAYS:
+        assert np.array_equal(getattr(back, name), getattr(goals, name)), name
+    assert back.generated_with == goals.generated_with
+    stack = json.loads(back.generated_with)
+    assert {"numpy", "mujoco", "dm_control", "machine", "openblas_core"} <= stack.keys()
+
+
+def test_files_without_their_stack_still_load():
+    # The shipped files predate `generated_with`.
+    assert load_goals(SHIPPED, "push_blue").generated_with == ""
 
 
 def test_verify_catches_a_wrong_goal_state(goals):
@@ -55,3 +75,39 @@ def test_bad_goal_files(goals, tmp_path):
         load_goals(tmp_path, "push_green")
     with pytest.raises(ValueError, match="unknown RoboDesk task"):
         generate_goals("push_pink")
+
+
+_CHILD = """
+import sys, numpy as np
+from vlmpc.envs.robodesk_goals import generate_goals
+g, failures = generate_goals("push_blue", count=2, seed=0)
+np.savez(sys.argv[1], failures=failures, **{k: getattr(g, k) for k in sys.argv[2:]})
+"""
+
+
+def test_regenerating_two_instances_is_bitwise_exact(tmp_path):
+    """Twice in this process, once in a fresh process, and each instance alone in an env that
+    already ran the other: states and images bitwise equal. (Exact on one numerical stack only;
+    other BLAS kernels or MuJoCo releases change goal states and images: module docstring.)"""
+    a, fa = generate_goals("push_blue", count=2, seed=0)
+    b, fb = generate_goals("push_blue", count=2, seed=0)
+    assert fa == fb
+    for name in ARRAYS:
+        assert np.array_equal(getattr(a, name), getattr(b, name)), name
+
+    out = tmp_path / "child.npz"
+    env = {**os.environ, "MUJOCO_GL": os.environ.get("MUJOCO_GL", "egl")}
+    subprocess.run([sys.executable, "-c", _CHILD, str(out), *ARRAYS], check=True, env=env)
+    with np.load(out) as child:
+        assert int(child["failures"]) == fa
+        for name in ARRAYS:
+            assert np.array_equal(child[name], getattr(a, name)), name
+
+    with RoboDeskEnv("push_blue") as desk:
+        for j in (1, 0):  # reversed: instance 0 now follows instance 1's rollout
+            start, solved_at = demonstrate(desk, int(a.seeds[j]))
+            assert solved_at == a.solve_steps[j]
+            assert np.array_equal(start, a.start_states[j])
+            assert np.array_equal(desk.get_state(), a.goal_states[j])
+            desk.render_enabled = True
+            assert np.array_equal(desk.observe().image, a.goal_images[j])

@@ -4,10 +4,35 @@ Instance j of a task comes from a noisy scripted rollout: reset to a seeded rand
 zero-action step, then up to ``demo_steps - 1`` solver steps (default: the VP² episode of 15
 steps). The rollout stops at the first state that passes the task's success test; that state is
 the goal state and its frame the goal image, so with the default every instance is solvable
-within the episode. Seeds that do not succeed are skipped (and counted). Everything is
-deterministic in (seed, task). Where the scripted solver cannot succeed within 15 steps (the slide
-moves ≈ 2.8 cm per step under the arm's weak push; see robodesk_solvers), a longer ``demo_steps``
-is recorded in the file, and such instances may not be solvable within the VP² episode.
+within the episode. Seeds that do not succeed are skipped (and counted). Where the scripted
+solver cannot succeed within 15 steps (the slide moves ≈ 2.8 cm per step under the arm's weak
+push; see robodesk_solvers), a longer ``demo_steps`` is recorded in the file, and such instances
+may not be solvable within the VP² episode.
+
+Determinism. An instance is a function of (task, reset seed, noise, demo_steps) alone
+(`demonstrate`): the reset seeds come from ``default_rng([seed, task index])``,
+``RoboDeskEnv.reset(seed=)`` starts from MuJoCo's ``mj_resetData`` (no warm start, time or
+control of an earlier rollout survives; the IK's copy of the physics is overwritten from qpos,
+the only thing the IK reads) and the noisy solver and its generator are new per instance. So on
+one numerical stack regeneration is bitwise exact: twice in one process, in two processes, and
+in any order of instances (tests/envs/test_robodesk_goals.py).
+
+Across numerical stacks it is not, and cannot be made so here: upstream RoboDesk maps each action
+through dm_control's IK, whose Jacobian products and linear solve run in NumPy's BLAS/LAPACK
+(OpenBLAS chooses its kernels for the CPU at run time), and the contact solver's rounding changes
+between MuJoCo releases. The rollouts are chaotic: adding 1e-15 to one action of push_blue
+instance 0 moves its goal state by 0.072. So a last-bit difference grows into a visibly different
+goal. What stays equal across stacks: the seeds and start states (no IK is involved) and, in the
+measurements below, the solve steps; what varies: goal states and goal images. Measured on
+push_blue, seed 0 (2026-12-17, locked environment: mujoco 4.1.0, dm_control 1.0.53, numpy
+2.4.6, OpenBLAS 0.3.31 Zen/Haswell kernels): the same code with ``OPENBLAS_CORETYPE=Prescott``
+(another CPU's kernels) moves instance 0's goal state by 0.12; mujoco 4.0.1 with dm_control
+1.0.52 moves instances 0–2 by up to 5.5; the shipped ``goals/robodesk`` files, made on
+2026-12-13 before the environment was locked, differ from their regeneration by up to 0.069 in
+state and 44 grey levels in image on instance 0, with seeds, starts and solve steps equal. None of
+those stacks reproduces the shipped files, nor does the code of that commit on today's stack;
+their stack is unknown. New files record theirs in ``generated_with``; regenerate with
+requirements.lock on a CPU of the same kernel family to reproduce a file bit for bit.
 
 File layout (format version 1), one file per task::
 
@@ -20,15 +45,21 @@ File layout (format version 1), one file per task::
         goal_images     (n, H, W, 3) uint8
         solve_steps     (n,)       int64   solver steps the demonstration needed
         demo_steps      ()         int64   the demonstration's step limit (VP²: 15)
+        generated_with  ()         str     optional: JSON of the numerical stack that made it
+                                           (`numerical_stack`); absent in older files
 """
 
 from __future__ import annotations
 
+import ctypes
+import json
 import os
+import platform
 import zipfile
 import zlib
 from dataclasses import dataclass
 from pathlib import Path
+from typing import Any
 
 import numpy as np
 
@@ -48,6 +79,7 @@ class GoalSet:
     goal_images: np.ndarray
     solve_steps: np.ndarray
     demo_steps: int = EPISODE_STEPS
+    generated_with: str = ""  # JSON of `numerical_stack()`; "" when the file predates it
 
     def __len__(self) -> int:
         return int(self.seeds.shape[0])
@@ -83,18 +115,7 @@ def generate_goals(
         if len(seeds) == count:
             break
         s = int(rng.integers(2**31))
-        env.render_enabled = False
-        env.reset(seed=s)
-        start = env.get_state()
-        solver = ScriptedSolver(task, noise=noise, rng=np.random.default_rng(s))
-        out = env.step(np.zeros(5))
-        solved_at = 0 if out.success else -1
-        for k in range(1, demo_steps):
-            if solved_at >= 0:
-                break
-            out = env.step(solver.act(out.observation))
-            if out.success:
-                solved_at = k
+        start, solved_at = demonstrate(env, s, noise=noise, demo_steps=demo_steps)
         if solved_at < 0:
             failures += 1
             continue
@@ -121,27 +142,81 @@ def generate_goals(
             np.stack(images),
             np.array(steps, np.int64),
             demo_steps,
+            json.dumps(numerical_stack(), sort_keys=True),
         ),
         failures,
     )
+
+
+def demonstrate(
+    env: RoboDeskEnv, seed: int, noise: float = 0.1, demo_steps: int = EPISODE_STEPS
+) -> tuple[np.ndarray, int]:
+    """One noisy scripted demonstration of ``env.task`` from reset seed ``seed``.
+
+    Resets ``env`` (rendering off), takes one zero-action step, then solver steps until the task
+    succeeds or ``demo_steps`` steps are taken; ``env`` is left at the last state (the goal when
+    solved). Returns the start state and the solver steps needed (-1: not solved). Depends on
+    nothing but its arguments: the env's earlier rollouts leave no trace (see module docstring).
+    """
+    env.render_enabled = False
+    env.reset(seed=seed)
+    start = env.get_state()
+    solver = ScriptedSolver(env.task, noise=noise, rng=np.random.default_rng(seed))
+    out = env.step(np.zeros(5))
+    if out.success:
+        return start, 0
+    for k in range(1, demo_steps):
+        out = env.step(solver.act(out.observation))
+        if out.success:
+            return start, k
+    return start, -1
+
+
+def _openblas_core() -> str | None:
+    """The kernel family OpenBLAS picked for this CPU (e.g. "Haswell"), None if unknown."""
+    libs = Path(np.__file__).resolve().parent.parent / "numpy.libs"
+    for lib in sorted(libs.glob("libscipy_openblas*.so*")):
+        try:
+            dll = ctypes.CDLL(str(lib))
+            for name in ("scipy_openblas_get_corename64_", "scipy_openblas_get_corename"):
+                fn = getattr(dll, name, None)
+                if fn is not None:
+                    fn.restype = ctypes.c_char_p
+                    return str(fn().decode())
+        except OSError:
+            continue
+    return None
+
+
+def numerical_stack() -> dict[str, str | None]:
+    """What a goal file's bits depend on beyond (seed, task): package versions, CPU, BLAS."""
+    from vlmpc.versions import environment_versions
+
+    versions = environment_versions()
+    out = {k: versions.get(k) for k in ("python", "numpy", "mujoco", "dm_control", "robodesk")}
+    out["machine"] = platform.machine()
+    out["openblas_core"] = os.environ.get("OPENBLAS_CORETYPE") or _openblas_core()
+    return out
 
 
 def save_goals(directory: Path | str, goals: GoalSet) -> Path:
     path = Path(directory) / f"{goals.task}.npz"
     path.parent.mkdir(parents=True, exist_ok=True)
     tmp = path.with_name(f".{path.name}.tmp-{os.getpid()}")
+    arrays: dict[str, Any] = {
+        "format_version": np.array(GOALS_FORMAT_VERSION, np.int64),
+        "task": np.array(goals.task),
+        "seeds": goals.seeds,
+        "start_states": goals.start_states,
+        "goal_states": goals.goal_states,
+        "goal_images": goals.goal_images,
+        "solve_steps": goals.solve_steps,
+        "demo_steps": np.array(goals.demo_steps, np.int64),
+    }
+    if goals.generated_with:
+        arrays["generated_with"] = np.array(goals.generated_with)
     with open(tmp, "wb") as f:
-        np.savez_compressed(
-            f,
-            format_version=np.int64(GOALS_FORMAT_VERSION),
-            task=np.array(goals.task),
-            seeds=goals.seeds,
-            start_states=goals.start_states,
-            goal_states=goals.goal_states,
-            goal_images=goals.goal_images,
-            solve_steps=goals.solve_steps,
-            demo_steps=np.int64(goals.demo_steps),
-        )
+        np.savez_compressed(f, **arrays)
     os.replace(tmp, path)
     return path
 
@@ -205,6 +280,7 @@ def load_goals(directory: Path | str, task: str) -> GoalSet:
                 z["goal_images"],
                 z["solve_steps"],
                 int(z["demo_steps"]),
+                str(z["generated_with"]) if "generated_with" in z.files else "",
             )
         except ValueError as err:
             if "format_version" in str(err):
