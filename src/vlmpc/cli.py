@@ -34,6 +34,7 @@ COMMANDS: dict[str, str] = {
     "run": "run VLMPC on one episode",
     "eval": "run a benchmark suite (resumable)",
     "report": "tables and plots from an eval run directory",
+    "replay": "re-execute a recorded episode; report the first step where it diverges",
     "bench": "benchmarks: env, predictor, planner",
     "import": "convert a public robot dataset (LeRobot layout) into a training store",
 }

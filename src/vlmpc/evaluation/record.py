@@ -8,17 +8,25 @@ With ``out_dir`` it also writes::
     OUT/episode.json        the summary, each step with its PlanResult (no videos)
     OUT/steps/step_KK.png   per planned step: O_t, G, best and worst predicted videos (Fig. 6)
 
-Summary (``SUMMARY_VERSION`` 1): the episode's identity (env, task, method, seed, instance, goal),
+Summary (``SUMMARY_VERSION`` 2): the episode's identity (env, task, method, seed, instance, goal),
 what produced it (VLM, predictor, checkpoint, preset, N, T), the outcome (success,
 first_success_step = planned steps to success, steps, stop_reason), wall time and time to
-success, VLM calls and seconds, and ``records``, one per env step. Worlds that score a reward
-(the board: in [0, 100], VLP's share of blocks in distinct areas for ``all_to_areas``, else 0 or
-100) add ``reward`` (of the final state) and ``max_reward`` (over the recorded states); language
-tasks add ``instruction``.
+success, VLM calls and seconds, and ``records``, one per env step. Each record keeps the executed
+``action`` rounded to 5 decimals (what reports read) and, so that `vlmpc replay` can re-execute
+the episode bitwise, ``action_exact`` (the float64 values as JSON numbers, which round-trip
+exactly; ``action_dtype`` when the action was not float64) and ``state_sha256`` (`state_hash`
+of the state after the step). ``world_request`` holds what rebuilds the episode's world
+(the fields of its `vlmpc.worlds.WorldRequest`: task, instance, goals_dir, oracle, quality,
+instruction, the env's image_size, predictor, ...). Version-1 summaries lack these three and are
+otherwise the same. Worlds that score a reward (the board: in [0, 100], VLP's share of blocks in
+distinct areas for ``all_to_areas``, else 0 or 100) add ``reward`` (of the final state) and
+``max_reward`` (over the recorded states); language tasks add ``instruction``.
 """
 
 from __future__ import annotations
 
+import dataclasses
+import hashlib
 import json
 import time
 from pathlib import Path
@@ -33,9 +41,22 @@ from vlmpc.evaluation.viz import annotate_observation, localization_pairs, plan_
 from vlmpc.types import PlanResult
 from vlmpc.versions import environment_versions
 
-__all__ = ["SUMMARY_VERSION", "plan_to_dict", "play"]
+__all__ = ["SUMMARY_VERSION", "exact_floats", "plan_to_dict", "play", "state_hash"]
 
-SUMMARY_VERSION = 1
+SUMMARY_VERSION = 2
+
+
+def state_hash(state: Any) -> str:
+    """The first 16 hex digits of SHA-256 over ``state`` as contiguous float64 (NaN bits as they
+    are): the per-step fingerprint of a record, compared by `vlmpc replay`."""
+    arr = np.ascontiguousarray(np.asarray(state, dtype=np.float64).ravel())
+    return hashlib.sha256(arr.tobytes()).hexdigest()[:16]
+
+
+def exact_floats(values: Any) -> list[float]:
+    """``values`` flattened to float64 Python floats: `json` writes them with full `repr`
+    precision, so reading them back gives the same bits."""
+    return [float(v) for v in np.asarray(values, dtype=np.float64).ravel()]
 
 
 def _floats(values: Any, digits: int = 5) -> Any:
@@ -74,10 +95,16 @@ def plan_to_dict(plan: PlanResult, samples: bool = True) -> dict[str, Any]:
     return out
 
 
-def _record_to_dict(rec: StepRecord, vlm_calls: int, vlm_s: float, wall_s: float) -> dict:
+def _record_to_dict(
+    rec: StepRecord, state: np.ndarray, vlm_calls: int, vlm_s: float, wall_s: float
+) -> dict:
+    dtype = np.asarray(rec.action).dtype
     return {
         "step": rec.step,
         "action": _floats(rec.action),
+        "action_exact": exact_floats(rec.action),
+        **({} if dtype == np.float64 else {"action_dtype": str(dtype)}),
+        "state_sha256": state_hash(state),
         "success": rec.success,
         "chosen_cost": None if not np.isfinite(rec.chosen_cost) else round(rec.chosen_cost, 5),
         "w_pixel": None if not np.isfinite(rec.w_pixel) else rec.w_pixel,
@@ -126,11 +153,13 @@ class _StepRecorder:
     def __call__(self, rec: StepRecord) -> None:
         episode, vlm = self.episode, self.episode.vlm
         now = time.perf_counter() - self.start
-        reward = episode.env.observations[-1].privileged.get("reward")
+        after = episode.env.observations[-1]  # the observation after the step
+        reward = after.privileged.get("reward")
         if reward is not None:
             self.rewards.append(float(reward))
         snap = vlm.snapshot() if vlm is not None else (0, 0.0)
-        row = _record_to_dict(rec, snap[0] - self._last[0], snap[1] - self._last[1], now)
+        calls, seconds = snap[0] - self._last[0], snap[1] - self._last[1]
+        row = _record_to_dict(rec, after.state, calls, seconds, now)
         self._last = snap
         if rec.success and self.first_success_s is None:
             self.first_success_s = now
@@ -194,6 +223,7 @@ def _summary(
             else {}
         ),
         "versions": environment_versions(),
+        "world_request": _world_request(episode),
         "records": recorder.records,
     }
     if episode.task.instruction is not None:
@@ -202,6 +232,16 @@ def _summary(
         summary["reward"] = round(recorder.rewards[-1], 4)
         summary["max_reward"] = round(max(recorder.rewards), 4)
     return summary
+
+
+def _world_request(episode: Episode) -> dict[str, Any]:
+    """What `vlmpc replay` rebuilds the world from: every field of the episode's
+    `WorldRequest` but the checkpoint's frame size, with the built env's image size instead (so a
+    size the world took from the checkpoint is kept without loading it)."""
+    fields = dataclasses.asdict(episode.config.request())
+    fields.pop("predictor_size", None)
+    fields["image_size"] = int(episode.env.image_size)
+    return json.loads(json.dumps(fields))  # JSON-ready (tuples become lists)
 
 
 def _write_files(
