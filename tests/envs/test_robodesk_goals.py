@@ -86,14 +86,11 @@ np.savez(sys.argv[1], failures=failures, **{k: getattr(g, k) for k in sys.argv[2
 
 
 def test_regenerating_two_instances_is_bitwise_exact(tmp_path):
-    """Twice in this process, once in a fresh process, and each instance alone in an env that
-    already ran the other: states and images bitwise equal. (Exact on one numerical stack only;
-    other BLAS kernels or MuJoCo releases change goal states and images: module docstring.)"""
+    """Here and in a fresh process, and each instance again in an env that already ran the
+    other (in-process twice: the push_green test above): states and images bitwise equal.
+    (Exact on one numerical stack only; other BLAS kernels or MuJoCo releases change goal
+    states and images: see the module docstring.)"""
     a, fa = generate_goals("push_blue", count=2, seed=0)
-    b, fb = generate_goals("push_blue", count=2, seed=0)
-    assert fa == fb
-    for name in ARRAYS:
-        assert np.array_equal(getattr(a, name), getattr(b, name)), name
 
     out = tmp_path / "child.npz"
     env = {**os.environ, "MUJOCO_GL": os.environ.get("MUJOCO_GL", "egl")}

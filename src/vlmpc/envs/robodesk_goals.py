@@ -22,17 +22,22 @@ through dm_control's IK, whose Jacobian products and linear solve run in NumPy's
 (OpenBLAS chooses its kernels for the CPU at run time), and the contact solver's rounding changes
 between MuJoCo releases. The rollouts are chaotic: adding 1e-15 to one action of push_blue
 instance 0 moves its goal state by 0.072. So a last-bit difference grows into a visibly different
-goal. What stays equal across stacks: the seeds and start states (no IK is involved) and, in the
-measurements below, the solve steps; what varies: goal states and goal images. Measured on
-push_blue, seed 0 (2026-12-17, locked environment: mujoco 4.1.0, dm_control 1.0.53, numpy
-2.4.6, OpenBLAS 0.3.31 Zen/Haswell kernels): the same code with ``OPENBLAS_CORETYPE=Prescott``
-(another CPU's kernels) moves instance 0's goal state by 0.12; mujoco 4.0.1 with dm_control
-1.0.52 moves instances 0–2 by up to 5.5; the shipped ``goals/robodesk`` files, made on
-2026-12-13 before the environment was locked, differ from their regeneration by up to 0.069 in
-state and 44 grey levels in image on instance 0, with seeds, starts and solve steps equal. None of
-those stacks reproduces the shipped files, nor does the code of that commit on today's stack;
-their stack is unknown. New files record theirs in ``generated_with``; regenerate with
-requirements.lock on a CPU of the same kernel family to reproduce a file bit for bit.
+goal. What stays equal across stacks: the seeds and start states (no IK is involved) and, mostly,
+the solve steps; what varies: goal states and goal images. Measured on
+push_blue, seed 0, instances 0–2 (2026-12-17, locked environment: mujoco 4.1.0, dm_control
+1.0.53, numpy 2.4.6, OpenBLAS 0.3.31 with its Haswell kernels): the same code with
+``OPENBLAS_CORETYPE=Prescott`` (another CPU's kernels) moves instance 0's goal state by 0.12;
+mujoco 4.0.1 with dm_control 1.0.52 moves qpos by up to 0.011, qvel by 0.03 and the IK's joint
+targets (ctrl) by up to 5.6, images by up to 42 grey levels; the shipped ``goals/robodesk`` files,
+made on 2026-12-13 before the environment was locked, differ from their regeneration by up to
+0.012 in qpos, 0.58 in ctrl (0.069 on instance 0) and 44 grey levels in image, with seeds, starts
+and solve steps equal (upright_block_off_table's shipped instances predate its solver's changes
+of 2026-12-14/15, so there even the seeds differ). None of those stacks reproduces the shipped
+files, nor does the code of that commit on today's stack; their stack is unknown. Over 3
+instances of each shipped task the solve steps agree but for one (flat_block_off_table
+instance 2: 9 here, 10 shipped): a different goal can even take another step to reach.
+New files record their stack in ``generated_with``; regenerate with requirements.lock on a
+CPU of the same kernel family to reproduce a file bit for bit.
 
 File layout (format version 1), one file per task::
 
