@@ -88,12 +88,27 @@ def test_failed_episode_is_logged_and_retried(
 
 def test_resume_with_other_episode_options_is_refused(tmp_path: Path) -> None:
     run_eval(tmp_path, EvalConfig(**TOY, instances=1), ["a"], runner=_fake_runner)
-    with pytest.raises(ValueError, match="instances=1"):
-        run_eval(tmp_path, EvalConfig(**TOY, instances=2), ["b"], runner=_fake_runner)
+    with pytest.raises(ValueError, match="preset='cpu'"):
+        run_eval(
+            tmp_path, EvalConfig(**TOY, instances=1, preset="paper"), ["b"], runner=_fake_runner
+        )
     # execution options may change between invocations
     run_eval(
         tmp_path, EvalConfig(**TOY, instances=1, vlm_concurrency=1), ["c"], runner=_fake_runner
     )
+
+
+def test_a_run_grows_to_more_instances_but_never_shrinks(tmp_path: Path) -> None:
+    os.environ["VLMPC_TEST_HEAL"] = "1"  # the fake runner fails instance 1 otherwise
+    try:
+        first = run_eval(tmp_path, EvalConfig(**TOY, instances=1), ["a"], runner=_fake_runner)
+        grown = run_eval(tmp_path, EvalConfig(**TOY, instances=3), ["b"], runner=_fake_runner)
+    finally:
+        del os.environ["VLMPC_TEST_HEAL"]
+    assert grown.skipped == len(first.done) and len(grown.done) == 2 * len(first.done)
+    assert json.loads((tmp_path / "run.json").read_text())["config"]["instances"] == 3
+    with pytest.raises(ValueError, match="instances=3"):
+        run_eval(tmp_path, EvalConfig(**TOY, instances=2), ["c"], runner=_fake_runner)
 
 
 def test_file_semaphore_caps_concurrency(tmp_path: Path) -> None:

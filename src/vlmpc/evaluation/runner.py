@@ -18,7 +18,8 @@ Resumption: an episode file is written only when its episode has finished, atomi
 file in the same directory, fsync, rename), by the driver process. A rerun with the same
 configuration skips every job whose file exists and parses, so an interrupted run loses no
 finished episode and repeats none; ``run.json`` refuses a rerun whose episode-defining fields
-differ. A failed episode is logged and left without a file, so the next run retries it.
+differ, except a larger ``--instances`` (the run grows; its finished episodes stay valid). A
+failed episode is logged and left without a file, so the next run retries it.
 
 Parallelism (`vlmpc.evaluation.parallel`): ``workers`` local processes (spawned, each with
 ``threads`` torch threads) or a Ray cluster (``ray_address``, the optional extra ``vlmpc[ray]``;
@@ -290,6 +291,10 @@ def _prepare(run_dir: Path, config: EvalConfig, command: Sequence[str]) -> None:
         old = meta.get("config", {})
         new = config.episode_fields()
         diff = [k for k in new if _jsonable(new[k]) != _old_value(old, k)]
+        # more instances of the same episodes extend a run: the finished ones stay valid
+        if diff == ["instances"] and int(new["instances"]) > int(old.get("instances", 0)):
+            meta["config"]["instances"] = new["instances"]
+            diff = []
         if diff:
             k = diff[0]
             raise ValueError(
