@@ -91,3 +91,15 @@ def test_bad_config_files_and_overrides_name_the_problem(tmp_path: Path) -> None
 def test_the_vp2_preset_is_accepted_where_its_axes_fit() -> None:
     config = episode_config(build_parser().parse_args(["run", "--preset", "vp2"]))
     assert config.preset == "vp2"
+
+
+def test_the_block_overrides_file_says_what_the_documented_flags_say() -> None:
+    toml = Path(__file__).resolve().parents[2] / "docs/results/robodesk-blocks/blocks.toml"
+    flags = [
+        "--planner.place_pixel_weight", "0", "--planner.sampling.sigma_rotation", "0.1",
+        "--planner.cost.lost_penalty", "0", "--planner.sampling.sigma", "0.25",
+        "--planner.cost.attraction_vertical_weight", "0", "--planner.sampling.w_move", "2",
+    ]  # fmt: skip
+    by_flags = episode_config(build_parser().parse_args(["run", *flags]))
+    by_file = episode_config(build_parser().parse_args(["run", "--config", str(toml)]))
+    assert by_file.planner == by_flags.planner and len(by_file.planner) == 6
