@@ -18,7 +18,7 @@ KEYS = ["python", "vlmpc", "torch", "numpy", "mujoco", "dm_control", "robodesk",
 def test_every_key_in_a_fixed_order() -> None:
     got = environment_versions()
     assert list(got)[: len(KEYS)] == KEYS
-    assert list(got)[len(KEYS) :] == ["opencv", "openai"]
+    assert list(got)[len(KEYS) :] == ["opencv", "openai", "openblas_core"]
     assert got["python"] == platform.python_version()
     assert got["numpy"] == metadata.version("numpy")
     assert got["vlmpc"] is not None
@@ -39,3 +39,12 @@ def test_reading_versions_imports_neither_torch_nor_mujoco() -> None:
     )
     out = subprocess.run([sys.executable, "-c", code], capture_output=True, text=True, check=True)
     assert out.stdout.strip() == "[]"
+
+
+def test_the_blas_kernel_family_is_recorded(monkeypatch: pytest.MonkeyPatch) -> None:
+    # it changes RoboDesk trajectories (docs/results/registry/): a record must say which ran
+    monkeypatch.setenv("OPENBLAS_CORETYPE", "Prescott")
+    assert environment_versions()["openblas_core"] == "Prescott"
+    monkeypatch.delenv("OPENBLAS_CORETYPE")
+    core = environment_versions()["openblas_core"]
+    assert core is None or (isinstance(core, str) and core)

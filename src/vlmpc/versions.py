@@ -12,8 +12,11 @@ backend, neither of which recording a version should do.
 
 from __future__ import annotations
 
+import ctypes
+import os
 import platform
 from importlib import metadata
+from pathlib import Path
 
 __all__ = ["DISTRIBUTIONS", "environment_versions", "version_of"]
 
@@ -67,4 +70,34 @@ def environment_versions() -> dict[str, str | None]:
     out: dict[str, str | None] = {"python": platform.python_version()}
     for key, names in DISTRIBUTIONS.items():
         out[key] = version_of(*names)
+    out["openblas_core"] = openblas_core()
     return out
+
+
+def openblas_core() -> str | None:
+    """The kernel family numpy's OpenBLAS runs on this CPU (e.g. "Haswell", "Prescott").
+
+    It changes trajectories: RoboDesk's IK (dm_control) solves with numpy's BLAS, and the rollouts
+    are chaotic, so the same code and packages on two CPUs whose OpenBLAS picks different kernels
+    diverge after a few steps (measured: the main job succeeds after 15 env steps with Haswell
+    kernels, after 9 with ``OPENBLAS_CORETYPE=Prescott``; `docs/results/registry/`). Set
+    ``OPENBLAS_CORETYPE`` before Python starts to pin it; None when it cannot be read.
+    """
+    if os.environ.get("OPENBLAS_CORETYPE"):
+        return os.environ["OPENBLAS_CORETYPE"]
+    try:
+        import numpy as np
+    except ImportError:
+        return None
+    libs = Path(np.__file__).resolve().parent.parent / "numpy.libs"
+    for lib in sorted(libs.glob("libscipy_openblas*.so*")):
+        try:
+            dll = ctypes.CDLL(str(lib))
+        except OSError:
+            continue
+        for name in ("scipy_openblas_get_corename64_", "scipy_openblas_get_corename"):
+            fn = getattr(dll, name, None)
+            if fn is not None:
+                fn.restype = ctypes.c_char_p
+                return str(fn().decode())
+    return None

@@ -56,7 +56,6 @@ File layout (format version 1), one file per task::
 
 from __future__ import annotations
 
-import ctypes
 import json
 import os
 import platform
@@ -177,22 +176,6 @@ def demonstrate(
     return start, -1
 
 
-def _openblas_core() -> str | None:
-    """The kernel family OpenBLAS picked for this CPU (e.g. "Haswell"), None if unknown."""
-    libs = Path(np.__file__).resolve().parent.parent / "numpy.libs"
-    for lib in sorted(libs.glob("libscipy_openblas*.so*")):
-        try:
-            dll = ctypes.CDLL(str(lib))
-            for name in ("scipy_openblas_get_corename64_", "scipy_openblas_get_corename"):
-                fn = getattr(dll, name, None)
-                if fn is not None:
-                    fn.restype = ctypes.c_char_p
-                    return str(fn().decode())
-        except OSError:
-            continue
-    return None
-
-
 def numerical_stack() -> dict[str, str | None]:
     """What a goal file's bits depend on beyond (seed, task): package versions, CPU, BLAS."""
     from vlmpc.versions import environment_versions
@@ -200,7 +183,7 @@ def numerical_stack() -> dict[str, str | None]:
     versions = environment_versions()
     out = {k: versions.get(k) for k in ("python", "numpy", "mujoco", "dm_control", "robodesk")}
     out["machine"] = platform.machine()
-    out["openblas_core"] = os.environ.get("OPENBLAS_CORETYPE") or _openblas_core()
+    out["openblas_core"] = versions.get("openblas_core")
     return out
 
 
