@@ -10,6 +10,7 @@ steps: the scripted solvers need 10–43 (docs/results/ur5_table). The env is
 
 from __future__ import annotations
 
+from pathlib import Path
 from typing import Any
 
 import numpy as np
@@ -209,6 +210,8 @@ SPEC = _register(
         presets=("ur5", "cpu", "paper"),
         default_preset="ur5",
         planner_presets={"ur5": PRESET},
+        # RoboDesk's DMVFN-Act adapted on 200 episodes of this world (docs/results/ur5_table/)
+        checkpoint=Path(__file__).resolve().parent.parent / "assets" / "checkpoints" / NAME,
         max_steps=MAX_STEPS,
         image_size=IMAGE_SIZE,
         goals_dir="goals/ur5_table",
