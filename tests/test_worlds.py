@@ -99,13 +99,8 @@ def test_a_test_suite_world_runs_through_every_command(slide: WorldSpec, tmp_pat
     assert main([*bench, "--horizon", "2", "--skip-speed", "--val-fraction", "0.34"]) == 0
 
     trained = tmp_path / "run-trained"
-    assert (
-        main(
-            ["run", "--env", "slide", "--checkpoint", str(ckpt), *small, "--max-steps", "3"]
-            + ["--no-figures", "--out", str(trained)]
-        )
-        == 0
-    )
+    argv = ["run", "--env", "slide", "--checkpoint", str(ckpt), *small, "--max-steps", "3"]
+    assert main([*argv, "--no-figures", "--out", str(trained)]) == 0
     assert json.loads((trained / "episode.json").read_text())["predictor_kind"] == "DMVFN-Act"
 
 

@@ -10,9 +10,9 @@ from vlmpc.envs.toy import ToyOracleVLM, ToyPointEnv
 from vlmpc.envs.toy_world import INSTRUCTIONS
 from vlmpc.evaluation.compose import EpisodeConfig, build_episode, planner_config
 from vlmpc.evaluation.metering import MeteredVLM, RecordingPredictor
-from vlmpc.worlds import get_world
 from vlmpc.evaluation.record import play
 from vlmpc.planner import MPPIPlanner, VLMPCPlanner
+from vlmpc.worlds import get_world
 
 
 def tiny(**kw: object) -> EpisodeConfig:

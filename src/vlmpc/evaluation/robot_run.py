@@ -92,8 +92,7 @@ def build_robot_episode(
     env = RobotEnv(robot, name)
     description = _describe(config, spec, pconf, False)
     description.update({"robot": getattr(robot, "name", type(robot).__name__)})
+    no_state: Any = None  # a robot has no state to reset to
     return Episode(
-        config, RecordingEnv(env), planner, vlm, recorder, task, goal_image,
-        None,  # type: ignore[arg-type]  # a robot has no state to reset to
-        description,
+        config, RecordingEnv(env), planner, vlm, recorder, task, goal_image, no_state, description
     )
