@@ -1,0 +1,122 @@
+"""Tables II and III of the ur5_table results (issue 17 part 5) from the committed episode files.
+
+Reads ``docs/results/ur5_table/eval/<run>/episodes/<method>/<task>/*.json`` (copies of the
+`vlmpc eval` run directories) and prints markdown: success and mean time per task beside the
+paper's real-robot numbers. Every number comes from the episode files.
+
+    python docs/results/ur5_table/tables.py > /tmp/tables.md
+"""
+
+from __future__ import annotations
+
+import json
+from pathlib import Path
+
+HERE = Path(__file__).resolve().parent / "eval"
+TASKS = ("grasp_towel", "put_banana", "turn_on_lamp", "wipe_water")
+# paper Table II (real UR5): success %, time s; goal image / language instruction
+PAPER_II = {
+    "image": {
+        "grasp_towel": (76.67, 162.4),
+        "put_banana": (60.00, 203.9),
+        "turn_on_lamp": (83.33, 128.4),
+        "wipe_water": (36.67, 289.3),
+    },
+    "language": {
+        "grasp_towel": (73.33, 184.6),
+        "put_banana": (46.67, 230.7),
+        "turn_on_lamp": (86.67, 142.8),
+        "wipe_water": (23.33, 331.9),
+    },
+}
+# paper Table III (real UR5, goal image): success %, time s (None: no success)
+PAPER_III = {
+    "vlmpc-rs": {
+        "grasp_towel": (63.33, 302.5),
+        "put_banana": (40.0, 389.5),
+        "turn_on_lamp": (73.33, 256.7),
+        "wipe_water": (13.33, 573.9),
+    },
+    "vlmpc-pd": {
+        "grasp_towel": (26.67, 178.3),
+        "put_banana": (0.0, None),
+        "turn_on_lamp": (60.00, 123.6),
+        "wipe_water": (0.0, None),
+    },
+    "vlmpc-vs": {
+        "grasp_towel": (56.67, 201.5),
+        "put_banana": (46.67, 297.3),
+        "turn_on_lamp": (56.67, 243.7),
+        "wipe_water": (10.0, 543.9),
+    },
+    "vlmpc": PAPER_II["image"],
+}
+
+
+def episodes(run: str) -> list[dict]:
+    out = []
+    for path in sorted((HERE / run / "episodes").glob("*/*/*.json")):
+        d = json.loads(path.read_text(encoding="utf-8"))
+        d.pop("records", None)
+        out.append(d)
+    return out
+
+
+def cell(eps: list[dict]) -> str:
+    if not eps:
+        return "not run"
+    wins = [e for e in eps if e["success"]]
+    s = f"{len(wins)}/{len(eps)}"
+    if wins:
+        t = sum(e["time_to_success_s"] for e in wins) / len(wins)
+        st = sum(e["first_success_step"] for e in wins) / len(wins)
+        s += f", {t:.0f} s / {st:.0f} steps"
+    return s
+
+
+def paper(p: tuple[float, float | None]) -> str:
+    return f"{p[0]:.1f} %, {p[1]:.0f} s" if p[1] is not None else f"{p[0]:.1f} %, –"
+
+
+def main() -> None:
+    runs = {r.name: episodes(r.name) for r in sorted(HERE.iterdir()) if (r / "episodes").is_dir()}
+    print("Each cell: successes / trials, mean wall time and planned steps to success over the")
+    print("successes (ours); success rate and mean time (paper, real UR5, 30 trials).\n")
+    for goal in ("image", "language"):
+        eps = runs.get(f"t2-{goal}", [])
+        print(f"### Table II, goal {goal}: VLMPC (privileged oracle, simulation) vs paper\n")
+        print("| task | ours | paper |")
+        print("|---|---|---|")
+        for t in TASKS:
+            mine = [e for e in eps if e["task"] == t and e["method"] == "vlmpc"]
+            print(f"| {t} | {cell(mine)} | {paper(PAPER_II[goal][t])} |")
+        print()
+    print("### Table III, goal image (privileged oracle, simulation) vs paper\n")
+    abl = [e for name, eps in runs.items() if name.startswith("t3-") for e in eps]
+    ref = runs.get("t2-image", [])
+    print("| method | " + " | ".join(TASKS) + " |")
+    print("|---|" + "---|" * len(TASKS))
+    for m in ("vlmpc-rs", "vlmpc-pd", "vlmpc-vs", "vp2-mppi", "vlmpc"):
+        src = ref if m == "vlmpc" else abl
+        row = []
+        for t in TASKS:
+            mine = [e for e in src if e["task"] == t and e["method"] == m]
+            if m == "vlmpc":  # the ablations' trials: instance 0 only
+                mine = [e for e in mine if e["instance"] == 0]
+            p = PAPER_III.get(m, {}).get(t)
+            row.append(cell(mine) + (f" (paper {paper(p)})" if p else ""))
+        print(f"| {m} | " + " | ".join(row) + " |")
+    print()
+    sim = [e for name, eps in runs.items() if name.startswith("sim-") for e in eps]
+    print("### Simulator-predictor upper bound, goal image (privileged oracle, simulation)\n")
+    print("| task | VLMPC + simulator predictor | VLMPC + DMVFN-Act, same instances |")
+    print("|---|---|---|")
+    for t in TASKS:
+        mine = [e for e in sim if e["task"] == t]
+        inst = {e["instance"] for e in mine}
+        same = [e for e in ref if e["task"] == t and e["instance"] in inst]
+        print(f"| {t} | {cell(mine)} | {cell(same) if mine else '–'} |")
+
+
+if __name__ == "__main__":
+    main()
