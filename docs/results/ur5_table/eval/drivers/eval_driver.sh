@@ -1,6 +1,6 @@
 #!/bin/bash
 # issue 17 part 5: sequential, resumable eval driver (rerun to resume). CK = predictor checkpoint.
-cd /work/main
+cd "$(dirname "$0")/../../../../.."  # the repository root
 export MUJOCO_GL=egl
 CK=${CK:?}
 V=.venv/bin/vlmpc

@@ -1,7 +1,7 @@
 #!/bin/bash
 # issue 17 part 5, second stage: waits for the image run (pid $1), then language, then the
 # ablations on turn_on_lamp, then on grasp_towel (1 trial each), then the simulator bound on the lamp.
-cd /work/main
+cd "$(dirname "$0")/../../../../.."  # the repository root
 export MUJOCO_GL=egl
 while kill -0 "$1" 2>/dev/null; do sleep 5; done
 CK=src/vlmpc/assets/checkpoints/ur5_table

@@ -1,7 +1,7 @@
 #!/bin/bash
 # issue 17 part 5, third stage: waits for the lamp ablations (pid $1), then the simulator bound
 # on turn_on_lamp instance 0, then the grasp_towel ablations.
-cd /work/main
+cd "$(dirname "$0")/../../../../.."  # the repository root
 export MUJOCO_GL=egl
 while kill -0 "$1" 2>/dev/null; do sleep 5; done
 CK=src/vlmpc/assets/checkpoints/ur5_table
