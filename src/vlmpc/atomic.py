@@ -14,7 +14,13 @@ from collections.abc import Callable
 from pathlib import Path
 from typing import Any
 
-__all__ = ["atomic_write", "check_writable_dir", "write_json_atomic", "write_text_atomic"]
+__all__ = [
+    "atomic_write",
+    "check_writable_dir",
+    "write_json_atomic",
+    "write_npz_atomic",
+    "write_text_atomic",
+]
 
 
 def atomic_write(path: Path | str, write: Callable[[Path], None]) -> Path:
@@ -41,6 +47,18 @@ def write_text_atomic(path: Path | str, text: str) -> Path:
 
 def write_json_atomic(path: Path | str, data: Any, indent: int | None = 1) -> Path:
     return write_text_atomic(path, json.dumps(data, indent=indent))
+
+
+def write_npz_atomic(path: Path | str, **arrays: Any) -> Path:
+    """A compressed ``.npz`` of ``arrays`` (through a file handle: numpy would append ``.npz`` to
+    the temporary name)."""
+    import numpy as np
+
+    def write(tmp: Path) -> None:
+        with open(tmp, "wb") as fh:
+            np.savez_compressed(fh, **arrays)
+
+    return atomic_write(path, write)
 
 
 def check_writable_dir(path: Path | str, argument: str = "--out") -> Path:

@@ -37,6 +37,8 @@ from typing import Any, Literal
 
 import numpy as np
 
+from vlmpc.atomic import atomic_write
+
 FORMAT_VERSION = 2
 READABLE_VERSIONS = (1, 2)
 
@@ -78,12 +80,13 @@ class Episode:
 
 
 def _atomic_write(path: Path, write: Any) -> None:
-    tmp = path.with_name(f".{path.name}.tmp-{os.getpid()}")
-    with open(tmp, "wb") as f:
-        write(f)
-        f.flush()
-        os.fsync(f.fileno())
-    os.replace(tmp, path)
+    """``write(file)`` into ``path`` atomically (`vlmpc.atomic`)."""
+
+    def through_handle(tmp: Path) -> None:
+        with open(tmp, "wb") as f:
+            write(f)
+
+    atomic_write(path, through_handle)
 
 
 class EpisodeStore:

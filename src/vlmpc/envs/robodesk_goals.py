@@ -57,7 +57,6 @@ File layout (format version 1), one file per task::
 from __future__ import annotations
 
 import json
-import os
 import platform
 import zipfile
 import zlib
@@ -67,6 +66,7 @@ from typing import Any
 
 import numpy as np
 
+from vlmpc.atomic import write_npz_atomic
 from vlmpc.envs.robodesk import TASKS, RoboDeskEnv
 from vlmpc.envs.robodesk_solvers import ScriptedSolver
 
@@ -188,9 +188,6 @@ def numerical_stack() -> dict[str, str | None]:
 
 
 def save_goals(directory: Path | str, goals: GoalSet) -> Path:
-    path = Path(directory) / f"{goals.task}.npz"
-    path.parent.mkdir(parents=True, exist_ok=True)
-    tmp = path.with_name(f".{path.name}.tmp-{os.getpid()}")
     arrays: dict[str, Any] = {
         "format_version": np.array(GOALS_FORMAT_VERSION, np.int64),
         "task": np.array(goals.task),
@@ -203,10 +200,7 @@ def save_goals(directory: Path | str, goals: GoalSet) -> Path:
     }
     if goals.generated_with:
         arrays["generated_with"] = np.array(goals.generated_with)
-    with open(tmp, "wb") as f:
-        np.savez_compressed(f, **arrays)
-    os.replace(tmp, path)
-    return path
+    return write_npz_atomic(Path(directory) / f"{goals.task}.npz", **arrays)
 
 
 _GOAL_KEYS = (

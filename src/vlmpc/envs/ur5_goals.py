@@ -25,7 +25,6 @@ instruction of each instance), one file per task::
 
 from __future__ import annotations
 
-import os
 import zipfile
 import zlib
 from collections.abc import Callable
@@ -34,6 +33,7 @@ from pathlib import Path
 
 import numpy as np
 
+from vlmpc.atomic import write_npz_atomic
 from vlmpc.envs.ur5_solvers import ScriptedSolver
 from vlmpc.envs.ur5_table import EPISODE_STEPS, UR5TableEnv
 from vlmpc.envs.ur5_tasks import TASKS, check_task, tablecloth_for_trial
@@ -138,25 +138,19 @@ def generate_goals(
 
 def save_goals(directory: Path | str, goals: GoalSet) -> Path:
     """Writes ``DIR/<task>.npz`` atomically; returns its path."""
-    path = Path(directory) / f"{goals.task}.npz"
-    path.parent.mkdir(parents=True, exist_ok=True)
-    tmp = path.with_name(f".{path.name}.tmp-{os.getpid()}")
-    with open(tmp, "wb") as f:
-        np.savez_compressed(
-            f,
-            format_version=np.int64(GOALS_FORMAT_VERSION),
-            task=np.array(goals.task),
-            seeds=goals.seeds,
-            start_states=goals.start_states,
-            goal_states=goals.goal_states,
-            goal_images=goals.goal_images,
-            solve_steps=goals.solve_steps,
-            demo_steps=np.int64(goals.demo_steps),
-            tablecloths=goals.tablecloths,
-            instructions=goals.instructions,
-        )
-    os.replace(tmp, path)
-    return path
+    return write_npz_atomic(
+        Path(directory) / f"{goals.task}.npz",
+        format_version=np.int64(GOALS_FORMAT_VERSION),
+        task=np.array(goals.task),
+        seeds=goals.seeds,
+        start_states=goals.start_states,
+        goal_states=goals.goal_states,
+        goal_images=goals.goal_images,
+        solve_steps=goals.solve_steps,
+        demo_steps=np.int64(goals.demo_steps),
+        tablecloths=goals.tablecloths,
+        instructions=goals.instructions,
+    )
 
 
 def load_goals(directory: Path | str, task: str) -> GoalSet:

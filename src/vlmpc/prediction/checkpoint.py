@@ -9,16 +9,14 @@ Layout::
       action_norm.json     ActionNorm: center/scale per action axis, axis names
 
 Every file is written to a temporary name in the same directory and moved into place with
-``os.replace``, so a reader never sees a half-written file. A training run adds its own resume
-files beside these (see ``vlmpc.training.state``).
+``os.replace`` (`vlmpc.atomic`), so a reader never sees a half-written file. A training run adds
+its own resume files beside these (see ``vlmpc.training.state``).
 """
 
 from __future__ import annotations
 
 import hashlib
 import json
-import os
-import tempfile
 from collections.abc import Mapping
 from dataclasses import dataclass, field
 from pathlib import Path
@@ -26,6 +24,7 @@ from typing import Any
 
 import torch
 
+from vlmpc.atomic import atomic_write, write_text_atomic
 from vlmpc.prediction.dmvfn_act import DMVFNAct, DMVFNActConfig
 from vlmpc.prediction.normalization import ActionNorm
 
@@ -75,40 +74,19 @@ class Checkpoint:
     meta: dict[str, Any] = field(default_factory=dict)
 
 
-def _atomic_target(path: Path) -> tuple[int, str]:
-    path.parent.mkdir(parents=True, exist_ok=True)
-    return tempfile.mkstemp(prefix=f".{path.name}.", suffix=".tmp", dir=path.parent)
-
-
 def atomic_write_json(path: Path, data: dict[str, Any]) -> None:
-    """Writes ``data`` as JSON to ``path`` via a temporary file + os.replace."""
-    fd, tmp = _atomic_target(path)
-    try:
-        with os.fdopen(fd, "w", encoding="utf-8") as fh:
-            json.dump(data, fh, indent=2, sort_keys=True)
-            fh.flush()
-            os.fsync(fh.fileno())
-        os.replace(tmp, path)
-    except BaseException:
-        Path(tmp).unlink(missing_ok=True)
-        raise
+    """Writes ``data`` as JSON to ``path`` atomically (`vlmpc.atomic`)."""
+    write_text_atomic(path, json.dumps(data, indent=2, sort_keys=True))
 
 
 def atomic_save_tensors(
     path: Path, tensors: dict[str, torch.Tensor], metadata: dict[str, str] | None = None
 ) -> None:
-    """Writes tensors as safetensors to ``path`` via a temporary file + os.replace."""
+    """Writes tensors as safetensors to ``path`` atomically (`vlmpc.atomic`)."""
     from safetensors.torch import save_file
 
-    fd, tmp = _atomic_target(path)
-    os.close(fd)
-    try:
-        cpu = {k: v.detach().to("cpu").contiguous() for k, v in tensors.items()}
-        save_file(cpu, tmp, metadata=metadata)
-        os.replace(tmp, path)
-    except BaseException:
-        Path(tmp).unlink(missing_ok=True)
-        raise
+    cpu = {k: v.detach().to("cpu").contiguous() for k, v in tensors.items()}
+    atomic_write(path, lambda tmp: save_file(cpu, str(tmp), metadata=metadata))
 
 
 def read_json(path: Path) -> dict[str, Any]:
