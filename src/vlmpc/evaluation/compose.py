@@ -22,7 +22,6 @@ from vlmpc.config import PlannerConfig, SamplingConfig, apply_overrides, preset
 from vlmpc.envs.base import Env, Simulator
 from vlmpc.evaluation.metering import MeteredVLM, RecordingEnv, RecordingPredictor
 from vlmpc.evaluation.options import (
-    GENERIC_PRESETS,
     PIXEL_METHODS,
     EpisodeConfig,
     RunOptions,
@@ -33,10 +32,9 @@ from vlmpc.planner import Planner, build_planner
 from vlmpc.prediction.predictor import Predictor
 from vlmpc.types import Task
 from vlmpc.vlm.base import VLM
-from vlmpc.worlds import WorldSpec, world_names
+from vlmpc.worlds import WorldSpec
 
 __all__ = [
-    "GENERIC_PRESETS",
     "PIXEL_METHODS",
     "Episode",
     "EpisodeConfig",
@@ -294,8 +292,3 @@ def _describe(
         if where is not None:
             description["checkpoint_id"] = checkpoint_identity(where)
     return description
-
-
-def known_worlds() -> tuple[str, ...]:
-    """The registered worlds (for help texts)."""
-    return world_names()

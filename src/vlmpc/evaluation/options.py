@@ -21,7 +21,6 @@ from vlmpc.config import METHODS, PlannerConfig, apply_overrides
 from vlmpc.worlds import DEFAULT_WORLD, WorldSpec, get_world
 
 __all__ = [
-    "GENERIC_PRESETS",
     "PIXEL_METHODS",
     "PREDICTORS",
     "EpisodeConfig",
@@ -30,7 +29,6 @@ __all__ = [
     "resolve_options",
 ]
 
-GENERIC_PRESETS: tuple[str, ...] = ("cpu", "paper")
 PIXEL_METHODS: tuple[str, ...] = ("vlmpc-pd", "vp2-mppi")
 PREDICTORS: tuple[str, ...] = ("dmvfn", "simulator")
 
