@@ -58,8 +58,6 @@ from __future__ import annotations
 
 import json
 import platform
-import zipfile
-import zlib
 from dataclasses import dataclass
 from pathlib import Path
 from typing import Any
@@ -67,6 +65,7 @@ from typing import Any
 import numpy as np
 
 from vlmpc.atomic import write_npz_atomic
+from vlmpc.envs.goal_files import read_goal_archive
 from vlmpc.envs.robodesk import TASKS, RoboDeskEnv
 from vlmpc.envs.robodesk_solvers import ScriptedSolver
 
@@ -228,48 +227,20 @@ def load_goals(directory: Path | str, task: str) -> GoalSet:
     if not path.exists():
         raise FileNotFoundError(f"no goal file for task {task!r} at {path} (run `vlmpc goals`)")
     redo = f"regenerate it with `vlmpc goals --task {task}`"
-
-    def damaged(err: BaseException) -> ValueError:
-        # np.load and zipfile raise many types for a damaged archive (BadZipFile, EOFError,
-        # zlib.error, OSError, ValueError from the pickle guard); the user needs only one line.
-        detail = str(err).strip().splitlines()[0] if str(err).strip() else type(err).__name__
-        return ValueError(f"corrupt goal file {path} (truncated or damaged: {detail}); {redo}")
-
+    z = read_goal_archive(path, _GOAL_KEYS, GOALS_FORMAT_VERSION, redo)
     try:
-        archive = np.load(path, allow_pickle=False)
-    except (zipfile.BadZipFile, zlib.error, OSError, EOFError, ValueError) as err:
-        raise damaged(err) from None
-    if not isinstance(archive, np.lib.npyio.NpzFile):
-        raise ValueError(
-            f"goal file {path} is a single .npy array, not a goal archive (.npz); {redo}"
+        goals = GoalSet(
+            str(z["task"]),
+            z["seeds"],
+            z["start_states"],
+            z["goal_states"],
+            z["goal_images"],
+            z["solve_steps"],
+            int(z["demo_steps"]),
+            str(z["generated_with"]) if "generated_with" in z else "",
         )
-    with archive as z:
-        missing = [k for k in _GOAL_KEYS if k not in z.files]
-        if missing:
-            raise ValueError(f"goal file {path} lacks key(s) {', '.join(missing)}; {redo}")
-        try:
-            version = int(z["format_version"])
-            if version != GOALS_FORMAT_VERSION:
-                raise ValueError(
-                    f"goal file {path} has format_version {version}; this vlmpc reads "
-                    f"version {GOALS_FORMAT_VERSION}; {redo}"
-                )
-            goals = GoalSet(
-                str(z["task"]),
-                z["seeds"],
-                z["start_states"],
-                z["goal_states"],
-                z["goal_images"],
-                z["solve_steps"],
-                int(z["demo_steps"]),
-                str(z["generated_with"]) if "generated_with" in z.files else "",
-            )
-        except ValueError as err:
-            if "format_version" in str(err):
-                raise
-            raise damaged(err) from None
-        except (zipfile.BadZipFile, zlib.error, OSError, EOFError, KeyError, TypeError) as err:
-            raise damaged(err) from None
+    except (TypeError, ValueError) as err:
+        raise ValueError(f"corrupt goal file {path} ({err}); {redo}") from None
     if goals.task != task:
         raise ValueError(f"goal file {path} holds task {goals.task!r}, expected {task!r}")
     n = len(goals)

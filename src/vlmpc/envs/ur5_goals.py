@@ -25,8 +25,6 @@ instruction of each instance), one file per task::
 
 from __future__ import annotations
 
-import zipfile
-import zlib
 from collections.abc import Callable
 from dataclasses import dataclass
 from pathlib import Path
@@ -34,6 +32,7 @@ from pathlib import Path
 import numpy as np
 
 from vlmpc.atomic import write_npz_atomic
+from vlmpc.envs.goal_files import read_goal_archive
 from vlmpc.envs.ur5_solvers import ScriptedSolver
 from vlmpc.envs.ur5_table import EPISODE_STEPS, UR5TableEnv
 from vlmpc.envs.ur5_tasks import TASKS, check_task, tablecloth_for_trial
@@ -159,31 +158,26 @@ def load_goals(directory: Path | str, task: str) -> GoalSet:
     path = Path(directory) / f"{task}.npz"
     if not path.exists():
         raise FileNotFoundError(f"no goal file for task {task!r} at {path} (run `vlmpc goals`)")
+    redo = f"regenerate it with `vlmpc goals --env ur5_table --tasks {task}`"
+    keys = (
+        *("format_version", "task", "seeds", "start_states", "goal_states", "goal_images"),
+        *("solve_steps", "tablecloths", "instructions", "demo_steps"),
+    )
+    z = read_goal_archive(path, keys, GOALS_FORMAT_VERSION, redo)
     try:
-        with np.load(path, allow_pickle=False) as z:
-            version = int(z["format_version"])
-            if version != GOALS_FORMAT_VERSION:
-                raise ValueError(
-                    f"goal file {path} has format_version {version}; this vlmpc reads "
-                    f"version {GOALS_FORMAT_VERSION}"
-                )
-            goals = GoalSet(
-                str(z["task"]),
-                z["seeds"],
-                z["start_states"],
-                z["goal_states"],
-                z["goal_images"],
-                z["solve_steps"],
-                z["tablecloths"],
-                z["instructions"],
-                int(z["demo_steps"]),
-            )
-    except (OSError, KeyError, EOFError, zipfile.BadZipFile, zlib.error) as err:
-        raise ValueError(f"corrupt goal file {path}: {err}") from err
-    except ValueError as err:  # e.g. not an npz archive at all (numpy reads it as a pickle)
-        if "format_version" in str(err):
-            raise
-        raise ValueError(f"corrupt goal file {path}: {err}") from err
+        goals = GoalSet(
+            str(z["task"]),
+            z["seeds"],
+            z["start_states"],
+            z["goal_states"],
+            z["goal_images"],
+            z["solve_steps"],
+            z["tablecloths"],
+            z["instructions"],
+            int(z["demo_steps"]),
+        )
+    except (TypeError, ValueError) as err:
+        raise ValueError(f"corrupt goal file {path} ({err}); {redo}") from None
     if goals.task != task:
         raise ValueError(f"goal file {path} holds task {goals.task!r}, expected {task!r}")
     n = len(goals)
