@@ -268,3 +268,23 @@ def test_positions_publish_the_hand_pose(env):
     assert np.linalg.norm(axis) == pytest.approx(0.21, abs=1e-6)  # the site on the hand's axis
     wide = pos["finger_left"] - pos["finger_right"]
     assert np.linalg.norm(wide) > 0.02 and abs(wide @ axis) < 1e-6  # across the hand's axis
+
+
+def test_demo_path_sends_actions_beyond_the_box(env):
+    """clip_to (demos only) lets |a| = 2 through: the fingertip moves about twice as far."""
+    env.render_enabled = False
+    try:
+        moved = {}
+        for clip_to in (None, 2.0):
+            env.reset(seed=4)
+            before = env.positions()["end_effector"]
+            out = env.step(np.array([2.0, 0, 0, 0, 3.0]), clip_to=clip_to)
+            moved[clip_to] = env.positions()["end_effector"][0] - before[0]
+            assert out.info["clipped"]
+            assert out.info["action"][0] == (1.0 if clip_to is None else 2.0)
+            assert out.info["action"][4] == 1.0  # the grip stays in [-1, 1]
+        assert moved[2.0] > 1.6 * moved[None] > 0.1
+        with pytest.raises(ValueError, match=r"clip_to must be in \[1, 4.0\]"):
+            env.step(np.zeros(5), clip_to=0.5)
+    finally:
+        env.render_enabled = True

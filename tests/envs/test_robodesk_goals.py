@@ -108,3 +108,32 @@ def test_regenerating_two_instances_is_bitwise_exact(tmp_path):
             assert np.array_equal(desk.get_state(), a.goal_states[j])
             desk.render_enabled = True
             assert np.array_equal(desk.observe().image, a.goal_images[j])
+
+
+def test_appearance_is_recorded_and_read_back(goals, tmp_path):
+    dark, _ = generate_goals("push_green", count=1, seed=7, table_rgb=(0.1, 0.2, 0.6))
+    assert dark.appearance == {"table_rgb": [0.1, 0.2, 0.6], "light_scale": 1.0}
+    assert goals.appearance == {"table_rgb": None, "light_scale": 1.0}
+    # Same demo (appearance does not touch the physics), another look.
+    assert np.array_equal(dark.goal_states[0], goals.goal_states[0])
+    assert not np.array_equal(dark.goal_images[0], goals.goal_images[0])
+    save_goals(tmp_path, dark)
+    back = load_goals(tmp_path, "push_green")
+    assert back.appearance == dark.appearance
+    assert back.demo_action_limit == 1.0
+    # Files without the entry (every file made before it) read as the default look.
+    assert load_goals(SHIPPED, "push_blue").appearance == {"table_rgb": None, "light_scale": 1.0}
+    with pytest.raises(ValueError, match="light_scale must be in"):
+        generate_goals("push_green", count=1, light_scale=-1.0)
+    with pytest.raises(ValueError, match="table_rgb must be 3 values"):
+        generate_goals("push_green", count=1, table_rgb=(0.1, 2.0, 0.5))
+
+
+def test_a_bad_appearance_entry_is_a_corrupt_file(goals, tmp_path):
+    path = save_goals(tmp_path, goals)
+    with np.load(path) as z:
+        data = dict(z)
+    data["appearance"] = np.array('{"table_rgb": null}')
+    np.savez(path, **data)
+    with pytest.raises(ValueError, match=r"corrupt goal file .*appearance must hold"):
+        load_goals(tmp_path, "push_green")

@@ -129,3 +129,17 @@ def test_roll_wrist_turns_the_wide_axis_towards_level():
     level = np.array([0.02, 0.0, 0.0])
     assert roll_wrist({**hand, "finger_left": level, "finger_right": -level}, up) == 0.0
     assert roll_wrist({"end_effector": np.zeros(3)}, up) == 0.0  # no hand points: no roll
+
+
+def test_action_limit_widens_translation_but_not_grip():
+    handle = np.array([-0.2, 0.78, 0.935])
+    obs = fake_obs(slide_handle=handle, end_effector=handle + np.array([-0.07, 0.0, 0.0]))
+    wide = ScriptedSolver("open_slide", action_limit=2.0, noise=5.0)
+    narrow = ScriptedSolver("open_slide", noise=5.0)
+    for _ in range(3):  # through the approach phases to the push
+        a, b = wide.act(obs), narrow.act(obs)
+    assert np.all(np.abs(b) <= 1.0)
+    assert np.all(np.abs(a[:4]) <= 2.0) and np.max(np.abs(a[:3])) > 1.0
+    assert abs(a[4]) <= 1.0
+    with pytest.raises(ValueError, match="action_limit must be >= 1"):
+        ScriptedSolver("open_slide", action_limit=0.5)

@@ -58,6 +58,9 @@ from vlmpc.envs.robodesk_render import _import_robodesk as _import_robodesk
 from vlmpc.envs.robodesk_world import ACTION_SPACE, NAME, TASKS
 from vlmpc.types import Observation, Privileged
 
+# The widest demo action (`RoboDeskEnv.step`'s clip_to): VP²'s slide push reaches |a| ≈ 2.
+DEMO_ACTION_LIMIT_MAX = 4.0
+
 
 def _success_tests(strict_off_table: bool) -> dict[str, Any]:
     """Per-task success tests on a PatchedRoboDesk (RoboDesk's 'success' reward, VP² rules)."""
@@ -285,9 +288,27 @@ class RoboDeskEnv(RoboDeskView):
             privileged=Privileged.from_mapping(privileged),
         )
 
-    def step(self, action: np.ndarray) -> StepOutcome:
+    def step(self, action: np.ndarray, clip_to: float | None = None) -> StepOutcome:
+        """One env step (50 action repeats) of ``action`` (5,).
+
+        The action is clipped to the action space [-1, 1] (the planner's box), unless
+        ``clip_to`` is given: then dx, dy, dz and the wrist are clipped to [-clip_to, clip_to]
+        and the grip to [-1, 1]. That wider path is for scripted demonstrations only (goal
+        generation), which VP² sent unclipped: upstream RoboDesk does not clip the translation
+        (its IK target is the site + 1 cm·a per repeat, so |a| = 2 leads by 2 cm and pushes
+        twice as hard), clips the wrist's joint target to its joint range, and maps the grip to
+        an absolute finger opening whose control MuJoCo clamps to the actuator's range, so a
+        grip beyond ±1 would only be clamped again.
+        """
         arr = self.action_space.validate(action)
-        clipped_action, clipped = self.action_space.clip(arr)
+        if clip_to is None:
+            clipped_action, clipped = self.action_space.clip(arr)
+        else:
+            if not 1.0 <= clip_to <= DEMO_ACTION_LIMIT_MAX:
+                raise ValueError(f"clip_to must be in [1, {DEMO_ACTION_LIMIT_MAX}], got {clip_to}")
+            clipped_action = np.clip(arr, -clip_to, clip_to)
+            clipped_action[4] = np.clip(clipped_action[4], -1.0, 1.0)
+            clipped = bool(np.any(clipped_action != arr))
         self._desk.external_renderer = _skip_render
         t0 = time.perf_counter()
         try:

@@ -52,13 +52,18 @@ File layout (format version 1), one file per task::
         demo_steps      ()         int64   the demonstration's step limit (VP²: 15)
         generated_with  ()         str     optional: JSON of the numerical stack that made it
                                            (`numerical_stack`); absent in older files
+        demo_action_limit ()       float64 optional: the demos' action bound (1: clipped to
+                                           the action space; absent in older files: 1)
+        appearance      ()         str     optional: JSON {"table_rgb": [r, g, b] | null,
+                                           "light_scale": float}, the goal images' look;
+                                           absent in older files: the default look
 """
 
 from __future__ import annotations
 
 import json
 import platform
-from dataclasses import dataclass
+from dataclasses import dataclass, field
 from pathlib import Path
 from typing import Any
 
@@ -66,11 +71,35 @@ import numpy as np
 
 from vlmpc.atomic import write_npz_atomic
 from vlmpc.envs.goal_files import read_goal_archive
-from vlmpc.envs.robodesk import TASKS, RoboDeskEnv
+from vlmpc.envs.robodesk import DEMO_ACTION_LIMIT_MAX, TASKS, RoboDeskEnv
 from vlmpc.envs.robodesk_solvers import ScriptedSolver
 
 GOALS_FORMAT_VERSION = 1
 EPISODE_STEPS = 15  # VP²: one zero action + 14 planned steps
+
+
+def default_appearance() -> dict[str, Any]:
+    """RoboDeskEnv's default look: the desk's own material, the lights at full strength."""
+    return {"table_rgb": None, "light_scale": 1.0}
+
+
+def make_appearance(
+    table_rgb: tuple[float, float, float] | list[float] | None, light_scale: float
+) -> dict[str, Any]:
+    """The ``appearance`` record of a goal set rendered with these RoboDeskEnv options."""
+    if table_rgb is not None:
+        rgb = [float(c) for c in table_rgb]
+        if len(rgb) != 3 or not all(0.0 <= c <= 1.0 for c in rgb):
+            raise ValueError(f"table_rgb must be 3 values in [0, 1], got {list(table_rgb)}")
+        table_rgb = rgb
+    if not 0.0 <= light_scale <= 3.0:  # RoboDeskEnv's range
+        raise ValueError(f"light_scale must be in [0, 3], got {light_scale}")
+    return {"table_rgb": table_rgb, "light_scale": float(light_scale)}
+
+
+# Per task: (demo step limit, demo action bound) of the shipped instances; other tasks use
+# (EPISODE_STEPS, 1.0). See docs/results/vp2-instances.
+DEMO_DEFAULTS: dict[str, tuple[int, float]] = {}
 
 
 @dataclass
@@ -83,9 +112,18 @@ class GoalSet:
     solve_steps: np.ndarray
     demo_steps: int = EPISODE_STEPS
     generated_with: str = ""  # JSON of `numerical_stack()`; "" when the file predates it
+    demo_action_limit: float = 1.0  # the demos' action bound (`RoboDeskEnv.step` clip_to)
+    # The look the goal images were rendered in: {"table_rgb": [r, g, b] | None,
+    # "light_scale": float}; files without it were rendered in the default look.
+    appearance: dict[str, Any] = field(default_factory=lambda: default_appearance())
 
     def __len__(self) -> int:
         return int(self.seeds.shape[0])
+
+
+def demo_defaults(task: str) -> tuple[int, float]:
+    """(demo_steps, demo_action_limit) that ``task``'s shipped instances were made with."""
+    return DEMO_DEFAULTS.get(task, (EPISODE_STEPS, 1.0))
 
 
 def generate_goals(
@@ -97,16 +135,39 @@ def generate_goals(
     quality: str = "fast",
     max_tries: int = 400,
     on_instance: object = None,
-    demo_steps: int = EPISODE_STEPS,
+    demo_steps: int | None = None,
+    demo_action_limit: float | None = None,
+    table_rgb: tuple[float, float, float] | list[float] | None = None,
+    light_scale: float = 1.0,
 ) -> tuple[GoalSet, int]:
-    """Generates ``count`` instances of ``task``; returns them and the number of failed seeds."""
+    """Generates ``count`` instances of ``task``; returns them and the number of failed seeds.
+
+    ``demo_steps`` / ``demo_action_limit`` default to the task's (`demo_defaults`);
+    ``table_rgb`` / ``light_scale`` set the look of the goal images (RoboDeskEnv's options;
+    recorded as the goal set's ``appearance``).
+    """
     if task not in TASKS:
         raise ValueError(f"unknown RoboDesk task {task!r}; choose one of {', '.join(TASKS)}")
     if count < 1:
         raise ValueError(f"count must be >= 1, got {count}")
+    steps_default, limit_default = demo_defaults(task)
+    demo_steps = steps_default if demo_steps is None else demo_steps
+    limit = limit_default if demo_action_limit is None else float(demo_action_limit)
     if not 2 <= demo_steps <= 500:
         raise ValueError(f"demo_steps must be in [2, 500], got {demo_steps}")
-    env = RoboDeskEnv(task, image_size=image_size, quality=quality)
+    if not 1.0 <= limit <= DEMO_ACTION_LIMIT_MAX:
+        raise ValueError(
+            f"demo_action_limit must be in [1, {DEMO_ACTION_LIMIT_MAX}], got {demo_action_limit}"
+        )
+    appearance = make_appearance(table_rgb, light_scale)
+    rgb = appearance["table_rgb"]
+    env = RoboDeskEnv(
+        task,
+        image_size=image_size,
+        quality=quality,
+        table_rgb=None if rgb is None else (rgb[0], rgb[1], rgb[2]),
+        light_scale=appearance["light_scale"],
+    )
     rng = np.random.default_rng([seed, TASKS.index(task)])
     seeds: list[int] = []
     starts: list[np.ndarray] = []
@@ -118,7 +179,9 @@ def generate_goals(
         if len(seeds) == count:
             break
         s = int(rng.integers(2**31))
-        start, solved_at = demonstrate(env, s, noise=noise, demo_steps=demo_steps)
+        start, solved_at = demonstrate(
+            env, s, noise=noise, demo_steps=demo_steps, action_limit=limit
+        )
         if solved_at < 0:
             failures += 1
             continue
@@ -146,30 +209,41 @@ def generate_goals(
             np.array(steps, np.int64),
             demo_steps,
             json.dumps(numerical_stack(), sort_keys=True),
+            limit,
+            appearance,
         ),
         failures,
     )
 
 
 def demonstrate(
-    env: RoboDeskEnv, seed: int, noise: float = 0.1, demo_steps: int = EPISODE_STEPS
+    env: RoboDeskEnv,
+    seed: int,
+    noise: float = 0.1,
+    demo_steps: int = EPISODE_STEPS,
+    action_limit: float = 1.0,
 ) -> tuple[np.ndarray, int]:
     """One noisy scripted demonstration of ``env.task`` from reset seed ``seed``.
 
     Resets ``env`` (rendering off), takes one zero-action step, then solver steps until the task
     succeeds or ``demo_steps`` steps are taken; ``env`` is left at the last state (the goal when
-    solved). Returns the start state and the solver steps needed (-1: not solved). Depends on
-    nothing but its arguments: the env's earlier rollouts leave no trace (see module docstring).
+    solved). The solver's translation and wrist actions are bounded by ``action_limit`` and
+    sent so (`RoboDeskEnv.step`'s clip_to; 1 = the action space). Returns the start state and
+    the solver steps needed (-1: not solved). Depends on nothing but its arguments: the env's
+    earlier rollouts leave no trace (see module docstring).
     """
     env.render_enabled = False
     env.reset(seed=seed)
     start = env.get_state()
-    solver = ScriptedSolver(env.task, noise=noise, rng=np.random.default_rng(seed))
+    solver = ScriptedSolver(
+        env.task, noise=noise, rng=np.random.default_rng(seed), action_limit=action_limit
+    )
+    clip_to = None if action_limit == 1.0 else action_limit
     out = env.step(np.zeros(5))
     if out.success:
         return start, 0
     for k in range(1, demo_steps):
-        out = env.step(solver.act(out.observation))
+        out = env.step(solver.act(out.observation), clip_to=clip_to)
         if out.success:
             return start, k
     return start, -1
@@ -199,6 +273,8 @@ def save_goals(directory: Path | str, goals: GoalSet) -> Path:
     }
     if goals.generated_with:
         arrays["generated_with"] = np.array(goals.generated_with)
+    arrays["demo_action_limit"] = np.array(goals.demo_action_limit, np.float64)
+    arrays["appearance"] = np.array(json.dumps(goals.appearance, sort_keys=True))
     return write_npz_atomic(Path(directory) / f"{goals.task}.npz", **arrays)
 
 
@@ -238,6 +314,8 @@ def load_goals(directory: Path | str, task: str) -> GoalSet:
             z["solve_steps"],
             int(z["demo_steps"]),
             str(z["generated_with"]) if "generated_with" in z else "",
+            float(z["demo_action_limit"]) if "demo_action_limit" in z else 1.0,
+            _read_appearance(z),
         )
     except (TypeError, ValueError) as err:
         raise ValueError(f"corrupt goal file {path} ({err}); {redo}") from None
@@ -249,6 +327,16 @@ def load_goals(directory: Path | str, task: str) -> GoalSet:
     ):
         raise ValueError(f"corrupt goal file {path}: arrays disagree on the instance count")
     return goals
+
+
+def _read_appearance(z: dict[str, np.ndarray]) -> dict[str, Any]:
+    """The file's appearance entry, checked; the default look when it has none."""
+    if "appearance" not in z:
+        return default_appearance()
+    record = json.loads(str(z["appearance"]))
+    if not isinstance(record, dict) or set(record) != {"table_rgb", "light_scale"}:
+        raise ValueError(f"appearance must hold table_rgb and light_scale, got {record!r}")
+    return make_appearance(record["table_rgb"], float(record["light_scale"]))
 
 
 def verify_goals(goals: GoalSet) -> list[int]:

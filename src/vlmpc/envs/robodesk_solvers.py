@@ -239,6 +239,9 @@ class ScriptedSolver:
         noise: std of Gaussian noise added to the translation actions.
         gain: action units per STEP_M of position error.
         rng: generator for the noise.
+        action_limit: bound of the translation and wrist actions. 1 (default) keeps them in the
+            action space; a demonstration may go beyond it as VP²'s scripted demos did
+            (`RoboDeskEnv.step`'s ``clip_to``; the grip always stays in [-1, 1]).
     """
 
     task: str
@@ -248,8 +251,11 @@ class ScriptedSolver:
     phase: int = 0
     phase_steps: int = 0
     mode: str = ""
+    action_limit: float = 1.0
 
     def __post_init__(self) -> None:
+        if self.action_limit < 1.0:
+            raise ValueError(f"action_limit must be >= 1, got {self.action_limit}")
         if self.noise < 0:
             raise ValueError(f"noise must be >= 0, got {self.noise}")
         if self.gain <= 0:
@@ -282,7 +288,8 @@ class ScriptedSolver:
         return off_table_waypoints(pos, t.removesuffix("_off_table"))
 
     def act(self, obs: Observation) -> np.ndarray:
-        """Action (5,) in [-1, 1] for ``obs`` (needs ``obs.privileged["positions"]``)."""
+        """Action (5,) for ``obs`` (needs ``obs.privileged["positions"]``): translation and
+        wrist in [-action_limit, action_limit], grip in [-1, 1]."""
         pos = obs.privileged["positions"]
         ee = pos["end_effector"]
         mode = self.scene_mode(pos)
@@ -299,9 +306,12 @@ class ScriptedSolver:
         wp = points[self.phase]
         self.phase_steps += 1
         action = np.zeros(5)
-        action[:3] = np.clip(self.gain * (wp.target - ee) / STEP_M, -1.0, 1.0)
+        lim = self.action_limit
+        action[:3] = np.clip(self.gain * (wp.target - ee) / STEP_M, -lim, lim)
         if self.noise > 0:
             action[:3] += self.rng.normal(0.0, self.noise, 3)
         action[3] = wp.wrist
         action[4] = wp.grip
-        return np.clip(action, -1.0, 1.0)
+        action[:4] = np.clip(action[:4], -lim, lim)
+        action[4] = np.clip(action[4], -1.0, 1.0)
+        return action
