@@ -73,6 +73,8 @@ class WorldRequest:
         image_size: observation side in pixels, or None for the world's (or predictor's) size.
         predictor: "dmvfn" or "simulator" (a world may then pick its observation size).
         predictor_size: the DMVFN-Act checkpoint's frame size when known, else None.
+        table_rgb, light_scale: the episode's look (`vlmpc.appearance.Look`); worlds without
+            ``WorldSpec.appearance`` only ever get the default (None, 1.0).
     """
 
     task: str
@@ -84,6 +86,8 @@ class WorldRequest:
     image_size: int | None = None
     predictor: str = "dmvfn"
     predictor_size: int | None = None
+    table_rgb: tuple[float, float, float] | None = None
+    light_scale: float = 1.0
 
 
 @dataclass
@@ -99,6 +103,10 @@ class WorldBuild:
             (the toy world's exact one), or None.
         vlm: a VLM of the world's own that replaces the oracle (the toy's), or None.
         details: what the record must state besides the generic fields (e.g. the instruction).
+        goal_state: the instance's goal state when the world stores one (its goal image can
+            then be re-rendered in another look, `WorldSpec.render_state`), else None.
+        goal_look: the look the goal image was rendered in (`vlmpc.appearance.Look`; None =
+            the default look).
     """
 
     env: Env
@@ -107,6 +115,8 @@ class WorldBuild:
     predictor: Any = None
     vlm: Any = None
     details: dict[str, Any] = field(default_factory=dict)
+    goal_state: np.ndarray | None = None
+    goal_look: Any = None
 
 
 @dataclass(frozen=True)
@@ -213,6 +223,10 @@ class WorldSpec:
         render_quality: its env takes render quality presets (``--quality``).
         goal_tools: how `vlmpc goals` generates and verifies its goal files, or None.
         validate: checks a request before anything is built (config errors fail early).
+        appearance: its build honours ``WorldRequest.table_rgb`` and ``light_scale`` (others
+            refuse a look other than the default).
+        render_state: ``render_state(env, state)`` -> the observation image (H, W, 3) uint8 of
+            a stored state in the live env's look (re-renders goal images); None = cannot.
     """
 
     name: str
@@ -243,6 +257,8 @@ class WorldSpec:
     render_quality: bool = False
     goal_tools: GoalTools | None = None
     validate: Callable[[WorldRequest], None] | None = None
+    appearance: bool = False
+    render_state: Callable[[Any, np.ndarray], np.ndarray] | None = None
 
     def __post_init__(self) -> None:
         if not self.name or not self.name.replace("_", "").isalnum():

@@ -148,6 +148,11 @@ class RoboDeskView:
         return self._desk.physics
 
     def _apply_appearance(self, table_rgb: tuple[float, float, float] | None, light: float) -> None:
+        # kept so that a copy of the env (the simulator predictor's) renders in the same look
+        self.table_rgb: tuple[float, ...] | None = (
+            None if table_rgb is None else tuple(float(c) for c in table_rgb)
+        )
+        self.light_scale = float(light)
         model = self.physics.model
         model.vis.quality.shadowsize = self.quality.shadowsize
         model.vis.quality.offsamples = self.quality.offsamples
@@ -177,6 +182,10 @@ class RoboDeskView:
     def _crop(self, px: int) -> tuple[float, float, float, float]:
         s = px / 120.0
         return (CROP_120[0] * s, CROP_120[1] * s, CROP_120[2] * s, CROP_120[3] * s)
+
+    def render_image(self) -> np.ndarray:
+        """The current state's observation image (image_size, image_size, 3) uint8, no boxes."""
+        return self._render_frame()
 
     def _render_frame(self) -> np.ndarray:
         if self._camera is None:

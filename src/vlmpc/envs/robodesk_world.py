@@ -15,6 +15,7 @@ from typing import Any
 
 import numpy as np
 
+from vlmpc.appearance import read_goal_look
 from vlmpc.config import TrackerConfig
 from vlmpc.types import ActionSpace, Observation, Task
 from vlmpc.vlm.knowledge import Guide
@@ -147,17 +148,37 @@ def _build(request: WorldRequest) -> WorldBuild:
             f"got {request.image_size}"
         )
     env = RoboDeskEnv(
-        request.task, image_size=SPEC.image_size, quality=request.quality, boxes=request.oracle
+        request.task,
+        image_size=SPEC.image_size,
+        quality=request.quality,
+        boxes=request.oracle,
+        table_rgb=request.table_rgb,
+        light_scale=request.light_scale,
     )
     instruction = request.instruction or INSTRUCTIONS[request.task]
     task = Task(request.task, instruction, goals.goal_images[request.instance])
-    return WorldBuild(env, task, goals.start_states[request.instance])
+    j = request.instance
+    look = read_goal_look(Path(goals_dir) / f"{request.task}.npz")
+    return WorldBuild(
+        env, task, goals.start_states[j], goal_state=goals.goal_states[j], goal_look=look
+    )
 
 
 def _copy(live: Any) -> Any:
     from vlmpc.envs.robodesk import RoboDeskEnv
 
-    return RoboDeskEnv(live.task, image_size=live.image_size, quality=live.quality)
+    return RoboDeskEnv(
+        live.task,
+        image_size=live.image_size,
+        quality=live.quality,
+        table_rgb=live.table_rgb,
+        light_scale=live.light_scale,
+    )
+
+
+def _render_state(env: Any, state: np.ndarray) -> np.ndarray:
+    env.set_state(state)  # the episode resets to its start state afterwards
+    return np.asarray(env.render_image())
 
 
 def _make_env(task: str, image_size: int, quality: str) -> Any:
@@ -225,5 +246,7 @@ SPEC = _register(
         axis_hints=AXIS_HINTS,
         render_quality=True,
         goal_tools=GoalTools.from_module("vlmpc.envs.robodesk_goals", demo_steps=15),
+        appearance=True,
+        render_state=_render_state,
     )
 )

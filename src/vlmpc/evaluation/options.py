@@ -18,13 +18,14 @@ from dataclasses import dataclass, field, fields
 from typing import Any
 
 from vlmpc.config import METHODS, PlannerConfig, apply_overrides
-from vlmpc.worlds import DEFAULT_WORLD, WorldSpec, get_world
+from vlmpc.worlds import DEFAULT_WORLD, WorldSpec, get_world, world_names
 
 __all__ = [
     "PIXEL_METHODS",
     "PREDICTORS",
     "EpisodeConfig",
     "RunOptions",
+    "look_of",
     "options_of",
     "resolve_options",
 ]
@@ -59,6 +60,14 @@ class RunOptions:
         instruction: a fixed instruction instead of the instance's (a world with a parser picks
             the task from it).
         image_size: observation side in pixels for worlds whose size may change.
+        table_rgb: the table's colour, RGB in [0, 1] ("R,G,B" on the command line); None = the
+            world's own (`vlmpc.appearance`; worlds without appearance options refuse others).
+        light_scale: factor on the lights' strength, in [0, 3].
+        appearance_suite: a look per instance ("tablecloth3": the paper's three tablecloths,
+            changed every 10 instances); takes the place of ``table_rgb``.
+        goal_look: "run" re-renders goal images in the episode's look from the stored goal
+            states where the world can (else warns); "file" keeps the goal file's images (and
+            warns when their look is not the episode's).
         planner: dotted overrides of the planner config, e.g. {"sampling.sigma": [0.3]}.
     """
 
@@ -84,6 +93,17 @@ class RunOptions:
     device: str | None = field(default=None, metadata=_opt("auto | cpu | cuda | cuda:K"))
     instruction: str | None = field(default=None, metadata=_opt("a fixed instruction"))
     image_size: int | None = field(default=None, metadata=_opt("observation side (pixels)"))
+    table_rgb: tuple[float, float, float] | None = field(
+        default=None, metadata=_opt("table colour R,G,B in [0, 1] (world default)")
+    )
+    light_scale: float = field(default=1.0, metadata=_opt("light strength factor in [0, 3]"))
+    appearance_suite: str | None = field(
+        default=None, metadata=_opt("a look per instance: tablecloth3 (colour j//10 mod 3)")
+    )
+    goal_look: str = field(
+        default="run",
+        metadata=_opt("run: re-render goal images in the run's look; file: keep them"),
+    )
     planner: Mapping[str, Any] = field(
         default_factory=dict, metadata=_opt("planner overrides", cli=False)
     )
@@ -117,6 +137,7 @@ def resolve_options(options: RunOptions, spec: WorldSpec, methods: tuple[str, ..
         value = getattr(options, name)
         if value is not None and value < 1:
             raise ValueError(f"{flag_for(name)} must be >= 1 or unset, got {value}")
+    _resolve_look(options, spec)
     if not isinstance(options.planner, Mapping):
         raise ValueError(f"planner overrides must be a mapping, got {options.planner!r}")
     # fails early, naming a bad key or value; the record keeps the validated values
@@ -130,6 +151,35 @@ def resolve_options(options: RunOptions, spec: WorldSpec, methods: tuple[str, ..
         )
     if pixel and options.goal == "language":
         raise ValueError(f"methods {pixel} use the pixel cost: each needs --goal image")
+
+
+def _resolve_look(options: RunOptions, spec: WorldSpec) -> None:
+    """Checks the appearance options (one-line errors naming the flag) and the world's support."""
+    from vlmpc.appearance import GOAL_LOOKS, check_light, check_suite, parse_rgb
+
+    object.__setattr__(options, "table_rgb", parse_rgb(options.table_rgb))
+    object.__setattr__(options, "light_scale", check_light(options.light_scale))
+    check_suite(options.appearance_suite)
+    if options.appearance_suite is not None and options.table_rgb is not None:
+        raise ValueError("--table-rgb and --appearance-suite both set the table: give one")
+    if options.goal_look not in GOAL_LOOKS:
+        raise ValueError(f"--goal-look must be one of {GOAL_LOOKS}, got {options.goal_look!r}")
+    custom = options.table_rgb is not None or options.light_scale != 1.0
+    if (custom or options.appearance_suite is not None) and not spec.appearance:
+        with_looks = [n for n in world_names() if get_world(n).appearance]
+        raise ValueError(
+            f"--table-rgb, --light-scale, --appearance-suite: the {spec.name} world has no "
+            f"appearance options (worlds with them: {', '.join(with_looks) or 'none'})"
+        )
+
+
+def look_of(options: RunOptions, instance: int) -> Any:
+    """The `vlmpc.appearance.Look` of ``instance`` under ``options`` (suite or fixed look)."""
+    from vlmpc.appearance import Look, suite_look
+
+    if options.appearance_suite is not None:
+        return suite_look(options.appearance_suite, instance, options.light_scale)
+    return Look(options.table_rgb, options.light_scale)
 
 
 @dataclass(frozen=True)
@@ -173,6 +223,7 @@ class EpisodeConfig(RunOptions):
         """The `WorldRequest` this episode makes of its world."""
         from vlmpc.worlds import WorldRequest
 
+        look = self.look()
         return WorldRequest(
             task=str(self.task),
             instance=self.instance,
@@ -183,7 +234,13 @@ class EpisodeConfig(RunOptions):
             image_size=self.image_size,
             predictor=self.predictor,
             predictor_size=predictor_size,
+            table_rgb=look.table_rgb,
+            light_scale=look.light_scale,
         )
+
+    def look(self) -> Any:
+        """This episode's `vlmpc.appearance.Look`."""
+        return look_of(self, self.instance)
 
     @property
     def world(self) -> WorldSpec:
