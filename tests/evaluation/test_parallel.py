@@ -1,0 +1,74 @@
+"""Distributed evaluation: a two-node local Ray cluster writes the episodes the process pool writes.
+
+Part of the fast suite (the README's test command, hence CI): ~40-60 s on 2 busy cores, most of
+it Ray's start. Ray is in the ``[all]`` extra the README installs; ``.ci/run`` checks it imports,
+so the skip below only spares a user who installed without it.
+"""
+
+from __future__ import annotations
+
+import json
+import subprocess
+import sys
+from pathlib import Path
+from typing import Any
+
+import pytest
+
+# Timing and placement differ between any two runs; everything else must not.
+_RUN_DEPENDENT = {"wall_s", "time_to_success_s", "vlm_seconds", "vlm_questions", "worker"}
+_RECORD_RUN_DEPENDENT = {"timings", "wall_s", "vlm_seconds"}
+
+EVAL_ARGS = [
+    "eval", "--suite", "toy", "--tasks", "reach,avoid", "--instances", "2",
+    "--samples", "8", "--horizon", "3", "--max-steps", "12", "--threads", "1",
+]  # fmt: skip
+
+
+def _eval(out: Path, *extra: str) -> None:
+    cmd = [sys.executable, "-m", "vlmpc", *EVAL_ARGS, *extra, "--out", str(out)]
+    done = subprocess.run(cmd, capture_output=True, text=True, timeout=600)
+    assert done.returncode == 0, done.stderr[-2000:]
+    assert "4 episodes run, 0 already done, 0 failed, of 4" in done.stdout
+
+
+def _episodes(run_dir: Path) -> dict[str, dict[str, Any]]:
+    root = run_dir / "episodes"
+    return {str(p.relative_to(root)): json.loads(p.read_text()) for p in root.glob("*/*/*.json")}
+
+
+def _comparable(episode: dict[str, Any]) -> dict[str, Any]:
+    kept = {k: v for k, v in episode.items() if k not in _RUN_DEPENDENT}
+    kept["records"] = [
+        {k: v for k, v in r.items() if k not in _RECORD_RUN_DEPENDENT} for r in episode["records"]
+    ]
+    return kept
+
+
+def test_two_node_ray_cluster_matches_process_pool(tmp_path: Path) -> None:
+    pytest.importorskip("ray")
+    from ray.cluster_utils import Cluster
+
+    # A head that runs nothing and two one-CPU worker nodes (each its own raylet and object
+    # store): what `ray start --head` plus `ray start --address` on two machines gives.
+    cluster = Cluster(initialize_head=True, head_node_args={"num_cpus": 0})
+    try:
+        for _ in range(2):
+            cluster.add_node(num_cpus=1)
+        cluster.wait_for_nodes()
+        _eval(tmp_path / "ray", "--ray-address", cluster.address)
+    finally:
+        cluster.shutdown()
+    _eval(tmp_path / "pool", "--workers", "2")
+
+    ray_eps, pool_eps = _episodes(tmp_path / "ray"), _episodes(tmp_path / "pool")
+    assert len(ray_eps) == 4 and sorted(ray_eps) == sorted(pool_eps)
+    for name, episode in ray_eps.items():
+        assert _comparable(episode) == _comparable(pool_eps[name]), name
+    # These settings succeed, so equal files compare whole trajectories, not only failures.
+    assert all(e["success"] for e in ray_eps.values())
+    assert all(len(e["records"]) >= 5 for e in ray_eps.values())
+    # Both worker nodes ran episodes, and none ran in the driver.
+    ray_pids = {e["worker"]["pid"] for e in ray_eps.values()}
+    pool_pids = {e["worker"]["pid"] for e in pool_eps.values()}
+    assert len(ray_pids) == 2 and not ray_pids & pool_pids
