@@ -6,22 +6,18 @@ others refuse a look other than the default. An appearance suite gives each inst
 look: ``tablecloth3`` is the paper's protocol (§V-B: "changes the color of the tablecloth every
 10 times"): instance j uses colour ``TABLECLOTH3[(j // 10) % 3]``.
 
-Goal files may record the look their goal images were rendered in: the optional key
-``appearance`` (a JSON string of `Look.as_dict`), written by `stamp_goal_file` after `vlmpc
-goals` re-rendered a file's images; a file without it is in the default look.
+Goal files may record the look their goal images were rendered in (RoboDesk's: the key
+``appearance``, {"table_rgb", "light_scale"}, `vlmpc.envs.robodesk_goals`; `Look.from_dict` reads
+it); a file without it is in the default look.
 
-Light on purpose (numpy only): the CLI imports it to build ``--help``.
+Light on purpose (standard library only): the CLI imports it to build ``--help``.
 """
 
 from __future__ import annotations
 
-import json
 from collections.abc import Mapping, Sequence
 from dataclasses import dataclass
-from pathlib import Path
 from typing import Any
-
-import numpy as np
 
 __all__ = [
     "APPEARANCE_SUITES",
@@ -31,9 +27,10 @@ __all__ = [
     "SUITE_PERIOD",
     "TABLECLOTH3",
     "Look",
+    "check_light",
+    "check_suite",
     "parse_rgb",
-    "read_goal_look",
-    "stamp_goal_file",
+    "suite_description",
     "suite_look",
 ]
 
@@ -169,28 +166,3 @@ def suite_description(suite: str, light_scale: float = 1.0) -> dict[str, Any]:
         "rule": f"instance j uses look (j // {SUITE_PERIOD}) mod {len(looks)}",
         "looks": [look.as_dict() for look in looks],
     }
-
-
-def read_goal_look(path: Path | str) -> Look:
-    """The look a goal file's images were rendered in (its ``appearance`` key; default if none)."""
-    try:
-        with np.load(path, allow_pickle=False) as z:
-            if "appearance" not in z.files:
-                return DEFAULT_LOOK
-            text = str(z["appearance"])
-    except (OSError, ValueError) as err:
-        raise ValueError(f"goal file {path}: cannot read its appearance ({err})") from None
-    try:
-        return Look.from_dict(json.loads(text))
-    except (ValueError, TypeError) as err:
-        raise ValueError(f"goal file {path}: bad appearance record {text!r} ({err})") from None
-
-
-def stamp_goal_file(path: Path | str, look: Look) -> Path:
-    """Rewrites the goal file at ``path`` with the key ``appearance`` = ``look`` (atomic)."""
-    from vlmpc.atomic import write_npz_atomic
-
-    with np.load(path, allow_pickle=False) as z:
-        arrays = {k: z[k] for k in z.files}
-    arrays["appearance"] = np.array(json.dumps(look.as_dict(), sort_keys=True))
-    return write_npz_atomic(Path(path), **arrays)

@@ -9,11 +9,18 @@ Examples::
     vlmpc goals --out /tmp/g --tasks push_red --count 5
     vlmpc goals --verify                                    # re-check goals/robodesk
     vlmpc goals --env ur5_table --verify
+    vlmpc goals --out goals/navy --tasks push_red --table-rgb 0.1,0.15,0.4   # another look
+
+With ``--table-rgb`` / ``--light-scale`` (worlds with appearance options) the goal images are
+rendered in that look (the demonstrations are the same: the look changes no physics) and the
+file records the look, so that runs in another look know to re-render them (`vlmpc run
+--goal-look`).
 """
 
 from __future__ import annotations
 
 import argparse
+from typing import Any
 
 
 def add_arguments(p: argparse.ArgumentParser) -> None:
@@ -31,6 +38,19 @@ def add_arguments(p: argparse.ArgumentParser) -> None:
     )
     p.add_argument("--max-tries", type=int, default=400, help="seeds tried per task (default 400)")
     p.add_argument("--verify", action="store_true", help="re-check every goal state")
+    p.add_argument("--table-rgb", default=None, help="table colour R,G,B in [0, 1] of the images")
+    p.add_argument("--light-scale", default=1.0, help="light strength factor in [0, 3]")
+
+
+def _look(args: argparse.Namespace, spec: Any) -> Any:
+    from vlmpc.appearance import Look, check_light, parse_rgb
+
+    look = Look(parse_rgb(args.table_rgb), check_light(args.light_scale))
+    if not look.is_default and not spec.appearance:
+        raise ValueError(
+            f"--table-rgb, --light-scale: the {spec.name} world has no appearance options"
+        )
+    return look
 
 
 def run(args: argparse.Namespace) -> int:
@@ -48,6 +68,7 @@ def run(args: argparse.Namespace) -> int:
     tasks = list(spec.tasks) if args.tasks == "all" else args.tasks.split(",")
     for t in tasks:
         spec.check_task(t, "--tasks")
+    look = _look(args, spec)
     if args.verify:
         failed = 0
         for t in tasks:
@@ -65,6 +86,10 @@ def run(args: argparse.Namespace) -> int:
             )
         return 1 if failed else 0
     demo_steps = args.demo_steps or tools.demo_steps
+    # only a world with appearance options gets them (others' generators do not take them)
+    looks = (
+        {} if look.is_default else {"table_rgb": look.table_rgb, "light_scale": look.light_scale}
+    )
     with Progress() as bar:
         for t in tasks:
             job = bar.add_task(t, total=args.count)
@@ -76,10 +101,12 @@ def run(args: argparse.Namespace) -> int:
                 max_tries=args.max_tries,
                 on_instance=lambda j=job: bar.advance(j),
                 demo_steps=demo_steps,
+                **looks,
             )
             path = tools.save(out, goals)
             bar.console.print(
                 f"{t}: {len(goals)} instances ({failures} seeds failed, demo <= "
-                f"{demo_steps} steps, mean {goals.solve_steps.mean():.1f}) -> {path}"
+                f"{demo_steps} steps, mean {goals.solve_steps.mean():.1f}; look "
+                f"{look.label}) -> {path}"
             )
     return 0

@@ -101,6 +101,20 @@ def _validate(request: WorldRequest) -> None:
             )
 
 
+def _appearance(request: WorldRequest) -> Any:
+    """The board's `Appearance` of a request's look: ``table_rgb`` colours the table around
+    the board (the board itself keeps its colour), ``light_scale`` scales its lights."""
+    from vlmpc.envs.board_scene import Appearance
+
+    base = Appearance()
+    return Appearance(
+        board_rgb=base.board_rgb,
+        table_rgb=request.table_rgb if request.table_rgb is not None else base.table_rgb,
+        light=base.light * request.light_scale,
+        shadows=base.shadows,
+    )
+
+
 def _build(request: WorldRequest) -> WorldBuild:
     from vlmpc.envs.board import BoardEnv
 
@@ -117,7 +131,11 @@ def _build(request: WorldRequest) -> WorldBuild:
     if not 32 <= size <= 512:
         raise ValueError(f"--image-size must be in [32, 512] on the {NAME}, got {size}")
     env = BoardEnv(
-        request.task, instruction=request.instruction, image_size=size, boxes=request.oracle
+        request.task,
+        instruction=request.instruction,
+        image_size=size,
+        boxes=request.oracle,
+        appearance=_appearance(request),
     )
     env.reset(seed=request.instance)
     task = env.current_task()
@@ -205,5 +223,6 @@ SPEC = _register(
         task_for_instruction=_task_for_instruction,
         planner_presets={"board": PRESET},
         validate=_validate,
+        appearance=True,
     )
 )

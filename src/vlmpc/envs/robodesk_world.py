@@ -15,7 +15,7 @@ from typing import Any
 
 import numpy as np
 
-from vlmpc.appearance import read_goal_look
+from vlmpc.appearance import Look
 from vlmpc.config import TrackerConfig
 from vlmpc.types import ActionSpace, Observation, Task
 from vlmpc.vlm.knowledge import Guide
@@ -158,7 +158,7 @@ def _build(request: WorldRequest) -> WorldBuild:
     instruction = request.instruction or INSTRUCTIONS[request.task]
     task = Task(request.task, instruction, goals.goal_images[request.instance])
     j = request.instance
-    look = read_goal_look(Path(goals_dir) / f"{request.task}.npz")
+    look = Look.from_dict(getattr(goals, "appearance", None))  # the goal images' look
     return WorldBuild(
         env, task, goals.start_states[j], goal_state=goals.goal_states[j], goal_look=look
     )

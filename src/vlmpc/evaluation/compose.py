@@ -11,6 +11,7 @@ The configs it builds from (`RunOptions`, `EpisodeConfig`) are declared in
 
 from __future__ import annotations
 
+import logging
 from collections.abc import Callable, Mapping
 from contextlib import AbstractContextManager
 from dataclasses import dataclass, field, replace
@@ -32,7 +33,9 @@ from vlmpc.planner import Planner, build_planner
 from vlmpc.prediction.predictor import Predictor
 from vlmpc.types import Task
 from vlmpc.vlm.base import VLM
-from vlmpc.worlds import WorldSpec
+from vlmpc.worlds import WorldBuild, WorldSpec
+
+_log = logging.getLogger("vlmpc.episode")
 
 __all__ = [
     "PIXEL_METHODS",
@@ -200,7 +203,8 @@ def build_episode(
     inner: VLM | None = None
     if config.method != "vp2-mppi":
         inner = built.vlm if built.vlm is not None else _make_vlm(config, spec)
-    full = built.task
+    identity = instance_identity(built.start, built.task)  # the goal file's instance, any look
+    full, looks = goal_in_look(config, spec, built)
     task = (
         Task(full.name, full.instruction, None)
         if config.goal == "language"
@@ -221,7 +225,9 @@ def build_episode(
     description = _describe(config, spec, pconf, built.predictor is not None)
     description.update(built.details)
     description["goals_dir"] = config.goals_dir
-    description["instance_sha256"] = instance_identity(built.start, full)
+    description["instance_sha256"] = identity
+    description.update(looks)
+    description.update(goal_resize(full.goal_image, predictor, env, config))
     return Episode(
         config,
         RecordingEnv(env),
@@ -233,6 +239,75 @@ def build_episode(
         built.start,
         description,
     )
+
+
+def goal_in_look(
+    config: EpisodeConfig, spec: WorldSpec, built: WorldBuild
+) -> tuple[Task, dict[str, Any]]:
+    """The task with its goal image in the episode's look, and what the record says of it.
+
+    The goal image is re-rendered from the instance's goal state in the live env when the
+    episode's look differs from the goal image's, ``--goal-look run`` and the world can
+    (`WorldSpec.render_state`, `WorldBuild.goal_state`); otherwise a look that differs is
+    warned about (one line, logged and recorded as ``appearance_warning``).
+    """
+    from vlmpc.appearance import DEFAULT_LOOK
+
+    look = config.look()
+    goal_look = built.goal_look if built.goal_look is not None else DEFAULT_LOOK
+    task = built.task
+    record: dict[str, Any] = {
+        "appearance": look.as_dict(),
+        "goal_appearance": goal_look.as_dict(),
+        "goal_rerendered": False,
+    }
+    if config.appearance_suite is not None:
+        record["appearance_suite"] = config.appearance_suite
+    if task.goal_image is None or look.same_as(goal_look):
+        return task, record
+    can = spec.render_state is not None and built.goal_state is not None
+    if config.goal_look == "run" and can:
+        assert spec.render_state is not None and built.goal_state is not None
+        image = spec.render_state(built.env, built.goal_state)
+        record["goal_rerendered"] = True
+        return Task(task.name, task.instruction, image), record
+    why = (
+        "--goal-look file"
+        if config.goal_look == "file"
+        else f"the {spec.name} world cannot re-render it"
+    )
+    warning = (
+        f"{config.task} instance {config.instance}: the goal image is in look "
+        f"'{goal_look.label}', the episode in '{look.label}' ({why})"
+    )
+    _log.warning("%s", warning)
+    record["appearance_warning"] = warning
+    return task, record
+
+
+def goal_resize(
+    goal_image: np.ndarray | None, predictor: Any, env: Env, config: EpisodeConfig
+) -> dict[str, Any]:
+    """``goal_resized_from`` / ``goal_resized_to`` when the goal image is not the size of the
+    predicted frames the pixel cost compares it with (`vlmpc.cost.goal_tensor` resizes it);
+    logs one line. Empty when the sizes agree or there is no goal image."""
+    if goal_image is None:
+        return {}
+    side = int(getattr(predictor, "image_size", 0) or getattr(env, "image_size", 0) or 0)
+    h, w = (int(x) for x in np.shape(goal_image)[:2])
+    if side <= 0 or (h, w) == (side, side):
+        return {}
+    _log.warning(
+        "%s instance %s: the goal image is %dx%d, resized to the predicted frames' "
+        "%dx%d for the pixel cost",
+        config.task,
+        config.instance,
+        h,
+        w,
+        side,
+        side,
+    )
+    return {"goal_resized_from": [h, w], "goal_resized_to": [side, side]}
 
 
 def instance_identity(start: np.ndarray, task: Task) -> str:
