@@ -152,6 +152,33 @@ def test_weight_follows_the_number_of_stages() -> None:
     assert w.w_pixel == 0.0 and w.privileged
 
 
+def test_weight_follows_the_published_stage() -> None:
+    """A multi-stage world that says which stage is last gets w_D = 0 before it, 0.5 in it."""
+    vlm = oracle_vlm()
+    before = desk_obs([0, 0.5, 1], [0, 0.5, 1], task="open_slide", subgoal_final=False)
+    last = desk_obs([0, 0.5, 1], [0, 0.5, 1], task="open_slide", subgoal_final=True)
+    assert vlm.choose_weight(before, GOAL).w_pixel == 0.0
+    assert vlm.choose_weight(last, GOAL).w_pixel == 0.5
+    single = desk_obs([0, 0.5, 1], [0, 0.5, 1], subgoal_final=False)
+    assert vlm.choose_weight(single, GOAL).w_pixel == 1.0  # one stage: the goal image only
+    assert vlm.choose_weight(before, LANG).w_pixel == 0.0
+
+
+def test_ur5_world_publishes_its_last_stage() -> None:
+    """The UR5 grasp is an earlier stage than the lift the goal image shows."""
+    from vlmpc.envs.ur5_table import UR5TableEnv
+    from vlmpc.envs.ur5_view import privileged_info
+
+    env = UR5TableEnv("grasp_towel")
+    env.render_enabled = False
+    env.reset(seed=0)
+    assert privileged_info(env)["subgoal_final"] is False
+    lamp = UR5TableEnv("turn_on_lamp")
+    lamp.render_enabled = False
+    lamp.reset(seed=0)
+    assert privileged_info(lamp)["subgoal_final"] is True
+
+
 def test_every_robodesk_task_has_a_guide() -> None:
     assert set(KNOWLEDGE["robodesk"]) == {
         "push_red",

@@ -85,6 +85,8 @@ class Plan:
         entity: the sub-goal entity (boxed as s_t).
         fixed: the entity is a place (bowl, water patch, lamp).
         label: the phase, for logs.
+        final: the task's last stage (everything after the grasp, or a single-stage task):
+            the stage the goal image shows.
     """
 
     next: np.ndarray
@@ -92,6 +94,7 @@ class Plan:
     entity: str
     fixed: bool
     label: str
+    final: bool = True
 
 
 def _at(xy: np.ndarray, z: float) -> np.ndarray:
@@ -125,13 +128,15 @@ def _off(a: np.ndarray, b: np.ndarray) -> float:
 def _grasp(ee: np.ndarray, obj: np.ndarray, name: str, grip_open: bool) -> Plan:
     z = GRASP_Z[name]
     if not grip_open:  # closed on nothing: reopen, rising clear first
-        return Plan(_at(ee, max(float(ee[2]), z + 0.04)), 0, name, False, f"reopen over {name}")
+        return Plan(
+            _at(ee, max(float(ee[2]), z + 0.04)), 0, name, False, f"reopen over {name}", False
+        )
     dxy = _off(ee, obj)
     if dxy > 0.04:
-        return Plan(_at(obj, HOVER_Z), 0, name, False, f"above the {name}")
+        return Plan(_at(obj, HOVER_Z), 0, name, False, f"above the {name}", False)
     if dxy > XY_TOL or abs(float(ee[2]) - z) > Z_TOL:
-        return Plan(_at(obj, z), 0, name, False, f"down to the {name}")
-    return Plan(_at(obj, z), 1, name, False, f"close on the {name}")
+        return Plan(_at(obj, z), 0, name, False, f"down to the {name}", False)
+    return Plan(_at(obj, z), 1, name, False, f"close on the {name}", False)
 
 
 def plan(task: str, env: UR5TableEnv) -> Plan:

@@ -8,7 +8,9 @@
   patch centre), "switch" and "bulb" (lamp), "end_effector" (the tcp), "tool_target" (the
   commanded tcp) and the scripted solver's "subgoal_next";
 - "subgoal_object" (the entity boxed as s_t), "subgoal_grip" (0 open, 1 closed),
-  "subgoal_fixed" (the sub-goal entity is a place: bowl, water, lamp), "subgoal_label";
+  "subgoal_fixed" (the sub-goal entity is a place: bowl, water, lamp), "subgoal_final" (the
+  task's last stage, after the grasp: φ_D of the oracle weighs the goal image only then),
+  "subgoal_label";
 - "interference": ("bottle",) in wipe_water, else ();
 - "attached" (the held object or None), "grip_open", "lamp_on", "wiped_fraction", "unstable";
 - "boxes": segmentation boxes (visible pixels: an entity hidden entirely is missing) of
@@ -111,6 +113,7 @@ def privileged_info(env: UR5TableEnv) -> dict[str, Any]:
         "subgoal_object": p.entity,
         "subgoal_grip": p.grip,
         "subgoal_fixed": p.fixed,
+        "subgoal_final": p.final,
         "subgoal_label": p.label,
         "interference": ("bottle",) if "bottle" in env.objects else (),
         "attached": env.held(),

@@ -93,7 +93,8 @@ class Guide:
 
     Attributes:
         label: what the task is, for logs.
-        multi_stage: the task has several sub-goals (φ_D answers 0.5 with a goal image, else 1).
+        multi_stage: the task has several sub-goals (φ_D answers 0.5 with a goal image, else 1;
+            see ``final_key``).
         dead_zone_m: distance (metres, >= 0) under which an axis's sign is 0: one value, or
             one per world axis (x, y, z).
         next_anchor: key in privileged["positions"] of the next end-effector target.
@@ -104,6 +105,10 @@ class Guide:
         interference_key: privileged key of the entity names boxed as I_t.
         interference: names used when the world has no ``interference_key`` (the sub-goal's
             own entity is always left out).
+        final_key: privileged key saying the current sub-goal is the task's last one. When a
+            multi-stage world publishes it, φ_D answers 0 (knowledge cost only) before the last
+            stage and 0.5 in it: the goal image shows the end of the task, not the earlier
+            sub-goals, so its pixel cost pulls the arm away from them. Missing: 0.5 throughout.
     """
 
     label: str
@@ -116,6 +121,7 @@ class Guide:
     fixed_key: str = "subgoal_fixed"
     interference_key: str = "interference"
     interference: tuple[str, ...] = ()
+    final_key: str = "subgoal_final"
 
     def __post_init__(self) -> None:
         zones = self.dead_zone_m if isinstance(self.dead_zone_m, tuple) else (self.dead_zone_m,)

@@ -16,7 +16,8 @@ solver's current waypoint):
 - φ_C: the end effector's box, the box of the published sub-goal entity (a place, held fixed
   in the predictions, when the world's "subgoal_fixed" is True), the interference entities'
   boxes without the sub-goal's own (an occluded entity is simply missing).
-- φ_D: 0 without a goal image; with one, 1 for a single-stage task, else 0.5.
+- φ_D: 0 without a goal image; with one, 1 for a single-stage task, else 0.5 — or, when the
+  world publishes the Guide's ``final_key``, 0 before the last stage and 0.5 in it.
 
 For a `TaskKnowledge` entry (a hand-written table), φ_s heads for the current waypoint, rotation
 0, gripper from the table, ``done`` once the last waypoint is reached; waypoints advance as they
@@ -249,4 +250,7 @@ class OracleVLM:
         if task.goal_image is None:
             return CostWeight(w_pixel=0.0, privileged=True)
         single = not k.multi_stage if isinstance(k, Guide) else len(k.subgoals) == 1
-        return CostWeight(w_pixel=1.0 if single else 0.5, privileged=True)
+        if single:
+            return CostWeight(w_pixel=1.0, privileged=True)
+        final = obs.privileged.get(k.final_key) if isinstance(k, Guide) else None
+        return CostWeight(w_pixel=0.0 if final is False else 0.5, privileged=True)
