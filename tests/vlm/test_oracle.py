@@ -162,6 +162,10 @@ def test_weight_follows_the_published_stage() -> None:
     single = desk_obs([0, 0.5, 1], [0, 0.5, 1], subgoal_final=False)
     assert vlm.choose_weight(single, GOAL).w_pixel == 1.0  # one stage: the goal image only
     assert vlm.choose_weight(before, LANG).w_pixel == 0.0
+    lifting = desk_obs(
+        [0, 0.5, 1], [0, 0.5, 1], task="open_slide", subgoal_final=True, attached="red_button"
+    )
+    assert vlm.choose_weight(lifting, GOAL).w_pixel == 1.0  # the sub-goal is in the gripper
 
 
 def test_ur5_world_publishes_its_last_stage() -> None:

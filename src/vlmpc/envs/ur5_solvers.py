@@ -58,9 +58,9 @@ WIPE_DONE = 0.9
 # stall short of a waypoint the solver still waits for.
 _DEAD_ZONE = 0.015
 ORACLE_GUIDES: dict[str, Guide] = {
-    # two stages for φ_D (w_D = 0.5): with the pixel cost alone (w_D = 1) the arm heads for the
-    # goal image's lifted pose and never goes down to close on the towel (oracle + simulator,
-    # instance 0: 0 grasps in 60 steps)
+    # two stages for φ_D (`Plan.final`: w_D = 0 until the grasp, then 1 while lifting what is
+    # held): with the pixel cost alone (w_D = 1) the arm heads for the goal image's lifted pose
+    # and never goes down to close on the towel (oracle + simulator, instance 0: 0 grasps in 60)
     "grasp_towel": Guide("grasp the towel, then lift it", dead_zone_m=_DEAD_ZONE),
     "put_banana": Guide(
         "grasp the banana, then open the gripper over the bowl", dead_zone_m=_DEAD_ZONE

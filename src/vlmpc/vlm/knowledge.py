@@ -109,6 +109,10 @@ class Guide:
             multi-stage world publishes it, φ_D answers 0 (knowledge cost only) before the last
             stage and 0.5 in it: the goal image shows the end of the task, not the earlier
             sub-goals, so its pixel cost pulls the arm away from them. Missing: 0.5 throughout.
+        held_key: privileged key naming the object in the gripper. While it is the sub-goal
+            entity itself (lifting what was grasped), φ_D answers 1: the knowledge cost's
+            attraction between hand and held object is constant, and its min-max normalisation
+            would turn tracking noise into half of the cost.
     """
 
     label: str
@@ -122,6 +126,7 @@ class Guide:
     interference_key: str = "interference"
     interference: tuple[str, ...] = ()
     final_key: str = "subgoal_final"
+    held_key: str = "attached"
 
     def __post_init__(self) -> None:
         zones = self.dead_zone_m if isinstance(self.dead_zone_m, tuple) else (self.dead_zone_m,)

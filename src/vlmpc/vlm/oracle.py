@@ -17,7 +17,8 @@ solver's current waypoint):
   in the predictions, when the world's "subgoal_fixed" is True), the interference entities'
   boxes without the sub-goal's own (an occluded entity is simply missing).
 - φ_D: 0 without a goal image; with one, 1 for a single-stage task, else 0.5 — or, when the
-  world publishes the Guide's ``final_key``, 0 before the last stage and 0.5 in it.
+  world publishes the Guide's ``final_key``, 0 before the last stage and 0.5 in it; 1 while the
+  sub-goal entity is the object in the gripper (``held_key``: nothing left for C_VLM to measure).
 
 For a `TaskKnowledge` entry (a hand-written table), φ_s heads for the current waypoint, rotation
 0, gripper from the table, ``done`` once the last waypoint is reached; waypoints advance as they
@@ -252,5 +253,12 @@ class OracleVLM:
         single = not k.multi_stage if isinstance(k, Guide) else len(k.subgoals) == 1
         if single:
             return CostWeight(w_pixel=1.0, privileged=True)
-        final = obs.privileged.get(k.final_key) if isinstance(k, Guide) else None
-        return CostWeight(w_pixel=0.0 if final is False else 0.5, privileged=True)
+        if not isinstance(k, Guide):
+            return CostWeight(w_pixel=0.5, privileged=True)
+        priv = obs.privileged
+        if priv.get(k.final_key) is False:
+            return CostWeight(w_pixel=0.0, privileged=True)
+        held = priv.get(k.held_key)
+        if held is not None and held == self._guide_object(obs, k):
+            return CostWeight(w_pixel=1.0, privileged=True)
+        return CostWeight(w_pixel=0.5, privileged=True)
