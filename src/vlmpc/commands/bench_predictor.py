@@ -9,7 +9,10 @@ Examples::
 Quality (held-out episodes of --data, the same split as `vlmpc train`): PSNR and SSIM per horizon
 step for DMVFN-Act, copy-last-frame and the network with zeroed actions; action sensitivity
 (same context, another clip's actions: how much the prediction changes inside vs outside the
-moving region); the error in the end-effector box vs that box's true change at horizon 1.
+moving region); the error in the end-effector box vs that box's true change at horizon 1;
+still clips (a held frame, zero actions: PSNR per step where copy-last is exact) and, in RoboDesk
+stores, the light rings' change at the step a light toggles, predicted vs true
+(`vlmpc.prediction.bench_events`).
 Speed: ms per planning step and frames/s for each N at horizon T, one batched rollout vs a
 per-sample loop, MACs per frame and achieved GFLOP/s next to a matrix product measured here.
 """
@@ -60,6 +63,14 @@ def add_arguments(p: argparse.ArgumentParser) -> None:
         action="store_true",
         help="split the effector box's error into the effector's pixels, its edge and the rest "
         "(a segmentation render of every frame benched; RoboDesk and board stores)",
+    )
+    p.add_argument(
+        "--no-events",
+        action="store_true",
+        help="skip the still clips and the light-ring toggles",
+    )
+    p.add_argument(
+        "--ring-clips", type=int, default=64, help="light-toggle clips evaluated (RoboDesk)"
     )
     p.add_argument("--run-all-blocks", action="store_true", help="ignore the router")
     p.add_argument("--threads", type=int, default=2, help="torch.set_num_threads")
@@ -121,6 +132,36 @@ def _print_quality(q: dict[str, Any]) -> None:
             )
 
 
+def _print_events(q: dict[str, Any]) -> None:
+    still = q["still"]
+    print(
+        f"still clips ({still['clips']}: a held frame, zero actions; copy-last is exact), dB: "
+        + " ".join(f"{v:6.2f}" for v in still["psnr"])
+    )
+    rings = q.get("light_rings")
+    if rings is None:
+        return
+    if rings["toggles"] == 0:
+        print("light rings: no light toggles in these clips")
+        return
+    p = rings["predictors"]
+    print(
+        f"light rings at the toggle step ({rings['toggles']} toggles in {rings['clips']} clips): "
+        f"true change {rings['true_change_255']:.1f}/255, predicted "
+        f"{p['dmvfn_act']['predicted_change_255']:.1f}/255 "
+        f"(ratio {p['dmvfn_act']['change_ratio']:.2f}; zeroed actions "
+        f"{p['zero_actions']['change_ratio']:.2f}); error in the ring "
+        f"{p['dmvfn_act']['error_255']:.1f}/255"
+    )
+    for key in ("turning_on", "turning_off", "at_step_1"):
+        part = rings[key]
+        if part["toggles"]:
+            print(
+                f"  {key:<12} {part['toggles']:4d} toggles: true {part['true_change_255']:.1f},"
+                f" predicted {part['predicted_change_255']:.1f} (ratio {part['change_ratio']:.2f})"
+            )
+
+
 def _print_speed(s: dict[str, Any]) -> None:
     print(
         f"\nspeed: {s['params'] / 1e6:.2f} M params, {s['macs_per_frame'] / 1e9:.3f} GMAC/frame, "
@@ -142,6 +183,24 @@ def _print_speed(s: dict[str, Any]) -> None:
         )
 
 
+def _events(pred: Any, clips: Any, episodes: list[Any], world: str, args: Any) -> dict[str, Any]:
+    """Still clips from the quality clips' current frames; light rings in RoboDesk stores."""
+    import numpy as np
+
+    from vlmpc.prediction.bench_events import ring_report, still_report
+
+    batch = next(clips.iterate(args.max_clips, limit=args.max_clips))
+    frames = batch.to_torch(pred.device)[1]
+    out: dict[str, Any] = {"still": still_report(pred, frames, args.horizon)}
+    if world == "robodesk" and all(e.states.shape[-1] == 76 for e in episodes):
+        from vlmpc.envs.robodesk_collect import light_ring_masks, light_states
+
+        lit = np.concatenate([light_states(e.states) for e in episodes])
+        masks = light_ring_masks(int(frames.shape[-1]))
+        out["light_rings"] = ring_report(pred, clips, lit, masks, args.ring_clips)
+    return out
+
+
 def run(args: argparse.Namespace) -> int:
     # Spinning OpenMP workers collapse throughput ~7x when the 2 cores are shared (measured:
     # 247 vs 36 ms/frame); passive waiting costs little. Effective only before torch loads.
@@ -158,8 +217,8 @@ def run(args: argparse.Namespace) -> int:
 
     if args.threads < 1:
         raise ValueError(f"--threads must be >= 1, got {args.threads}")
-    if args.horizon < 1 or args.max_clips < 1 or args.loop_samples < 1:
-        raise ValueError("--horizon, --max-clips and --loop-samples must be >= 1")
+    if args.horizon < 1 or args.max_clips < 1 or args.loop_samples < 1 or args.ring_clips < 1:
+        raise ValueError("--horizon, --max-clips, --loop-samples and --ring-clips must be >= 1")
     if any(n < 1 for n in args.samples):
         raise ValueError(f"--samples must all be >= 1, got {args.samples}")
     torch.set_num_threads(args.threads)
@@ -214,6 +273,9 @@ def run(args: argparse.Namespace) -> int:
         results["quality"] = quality_report(pred, clips, args.max_clips)
         results["quality"]["clips_from"] = args.clips_from
         _print_quality(results["quality"])
+        if not args.no_events:
+            results["quality"].update(_events(pred, clips, val_eps, str(world), args))
+            _print_events(results["quality"])
     if not args.skip_speed:
         results["speed"] = speed_report(
             pred, tuple(args.samples), args.speed_horizon, args.loop_samples
