@@ -23,6 +23,12 @@ def add_arguments(p: argparse.ArgumentParser) -> None:
     p.add_argument("--episodes", type=int, default=400, help="total episodes (default 400)")
     p.add_argument("--length", type=int, default=20, help="actions per episode (default 20)")
     p.add_argument("--scripted-fraction", type=float, default=0.6)
+    p.add_argument(
+        "--policies",
+        default="standard",
+        help="policy mix: standard (the world's own) or a world's named mix "
+        "(robodesk: presses-pauses, with button presses held and pauses)",
+    )
     p.add_argument("--seed", type=int, default=0)
     p.add_argument("--workers", type=int, default=1)
     p.add_argument("--quality", default="fast", help="render quality (default fast)")
@@ -40,6 +46,7 @@ def run(args: argparse.Namespace) -> int:
         quality=args.quality,
         image_size=args.image_size,
         world=args.env,
+        policies=args.policies,
     )
     t0 = time.perf_counter()
     frames = collect(args.out, cfg, workers=args.workers)

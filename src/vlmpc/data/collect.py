@@ -9,6 +9,7 @@ index whose file exists. Workers take the indices ``i ≡ w (mod workers)``.
 
 from __future__ import annotations
 
+import importlib
 import multiprocessing as mp
 import os
 import signal
@@ -22,7 +23,7 @@ import numpy as np
 
 from vlmpc.data.episodes import Episode, EpisodeStore
 from vlmpc.types import ActionSpace, Observation
-from vlmpc.worlds import DEFAULT_WORLD, get_world
+from vlmpc.worlds import DEFAULT_WORLD, CollectPolicy, get_world
 
 
 @dataclass(frozen=True)
@@ -37,6 +38,8 @@ class CollectConfig:
         seed: base seed; episode i uses seed (seed, i).
         image_size: observation side in pixels.
         quality: render quality preset of the env (RoboDesk only).
+        policies: "standard" (the world's registered policy) or a mix of the world's
+            `MIXES` (RoboDesk: "presses-pauses", `vlmpc.envs.robodesk_collect`).
     """
 
     episodes: int = 400
@@ -46,6 +49,7 @@ class CollectConfig:
     image_size: int = 64
     quality: str = "fast"
     world: str = DEFAULT_WORLD
+    policies: str = "standard"
 
     def __post_init__(self) -> None:
         spec = get_world(self.world, "--env")
@@ -59,6 +63,25 @@ class CollectConfig:
             raise ValueError(f"length must be in [2, 500], got {self.length}")
         if not 0.0 <= self.scripted_fraction <= 1.0:
             raise ValueError(f"scripted_fraction must be in [0, 1], got {self.scripted_fraction}")
+        known = ("standard", *policy_mixes(self.world))
+        if self.policies not in known:
+            raise ValueError(
+                f"policies must be one of {', '.join(known)} for {self.world}, "
+                f"got {self.policies!r}"
+            )
+
+
+# Worlds with collection mixes beside their registered policy: the module holding ``MIXES``.
+_MIX_MODULES = {"robodesk": "vlmpc.envs.robodesk_collect"}
+
+
+def policy_mixes(
+    world: str,
+) -> dict[str, Callable[[str, bool, np.random.Generator], CollectPolicy]]:
+    """The named collection mixes of ``world`` (empty for most worlds)."""
+    if world not in _MIX_MODULES:
+        return {}
+    return dict(importlib.import_module(_MIX_MODULES[world]).MIXES)
 
 
 def collect_episode(env_for: Callable[[str], Any], cfg: CollectConfig, index: int) -> Episode:
@@ -70,7 +93,10 @@ def collect_episode(env_for: Callable[[str], Any], cfg: CollectConfig, index: in
     scripted = bool(rng.random() < cfg.scripted_fraction)
     env = env_for(task)
     obs = env.reset(seed=int(rng.integers(2**31)))
-    policy = spec.collect_policy(task, scripted, rng)
+    if cfg.policies == "standard":
+        policy = spec.collect_policy(task, scripted, rng)
+    else:
+        policy = policy_mixes(cfg.world)[cfg.policies](task, scripted, rng)
     return _record(env, obs, policy.act, cfg.length, (task, index, policy.name), spec.action_space)
 
 
@@ -111,6 +137,7 @@ def store_meta(cfg: CollectConfig) -> dict[str, object]:
         "world": cfg.world,
         "image_size": cfg.image_size,
         **({"quality": cfg.quality} if spec.render_quality else {}),
+        **({"policies": cfg.policies} if cfg.policies != "standard" else {}),
         "action_names": list(space.names),
         "action_low": list(space.low),
         "action_high": list(space.high),
