@@ -31,7 +31,7 @@ def add_arguments(p: argparse.ArgumentParser) -> None:
         "--checkpoint",
         type=Path,
         default=None,
-        help="checkpoint directory (default: the shipped RoboDesk checkpoint)",
+        help="checkpoint directory, or 'default' (also when omitted): the shipped RoboDesk one",
     )
     p.add_argument("--data", type=Path, default=None, help="episode store for the quality part")
     p.add_argument("--val-fraction", type=float, default=0.1, help="held-out fraction (as train)")
@@ -231,7 +231,7 @@ def run(args: argparse.Namespace) -> int:
     }
     pred = (
         DMVFNActPredictor.load_default(device, **kwargs)
-        if args.checkpoint in (None, "default")
+        if args.checkpoint is None or str(args.checkpoint) == "default"
         else DMVFNActPredictor.load(Path(args.checkpoint), device, **kwargs)
     )
     results: dict[str, Any] = {
