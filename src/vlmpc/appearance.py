@@ -160,7 +160,8 @@ def suite_look(suite: str, instance: int, light_scale: float = 1.0) -> Look:
 
 def suite_description(suite: str, light_scale: float = 1.0) -> dict[str, Any]:
     """What run.json says of a suite: its rule and its looks."""
-    looks = [suite_look(suite, k * SUITE_PERIOD, light_scale) for k in range(3)]
+    count = len(APPEARANCE_SUITES[str(check_suite(suite))])
+    looks = [suite_look(suite, k * SUITE_PERIOD, light_scale) for k in range(count)]
     return {
         "suite": suite,
         "rule": f"instance j uses look (j // {SUITE_PERIOD}) mod {len(looks)}",

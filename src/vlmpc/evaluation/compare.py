@@ -15,6 +15,7 @@ from pathlib import Path
 from typing import Any
 
 from vlmpc.evaluation.report import _fmt, load_episodes
+from vlmpc.evaluation.report_data import look_label
 
 __all__ = ["PairedRow", "compare_runs", "paired_rows", "write_comparison"]
 
@@ -103,6 +104,19 @@ def paired_rows(
     return rows, len(a) - len(shared), len(b) - len(shared)
 
 
+def _look_lines(a: Sequence[dict[str, Any]], b: Sequence[dict[str, Any]]) -> list[str]:
+    """One line when the two runs ran in different looks (same instances, another appearance)."""
+    looks_a = list(dict.fromkeys(look_label(e) for e in a))
+    looks_b = list(dict.fromkeys(look_label(e) for e in b))
+    if looks_a == looks_b:
+        return []
+    return [
+        f"Looks differ (same instances, another appearance): A {'; '.join(looks_a)}, "
+        f"B {'; '.join(looks_b)}.",
+        "",
+    ]
+
+
 def compare_runs(run_a: Path | str, run_b: Path | str) -> tuple[list[PairedRow], int, int]:
     """`paired_rows` over the episode files of two run directories."""
     return paired_rows(load_episodes(run_a), load_episodes(run_b))
@@ -110,7 +124,8 @@ def compare_runs(run_a: Path | str, run_b: Path | str) -> tuple[list[PairedRow],
 
 def write_comparison(run_a: Path | str, run_b: Path | str, out: Path | str) -> dict[str, Path]:
     """Writes ``comparison.md`` and ``comparison.csv`` into ``out``; returns their paths."""
-    rows, lone_a, lone_b = compare_runs(run_a, run_b)
+    episodes_a, episodes_b = load_episodes(run_a), load_episodes(run_b)
+    rows, lone_a, lone_b = paired_rows(episodes_a, episodes_b)
     if not rows:
         raise ValueError(f"{run_a} and {run_b} share no (method, task, seed, instance) episode")
     out = Path(out)
@@ -121,6 +136,7 @@ def write_comparison(run_a: Path | str, run_b: Path | str, out: Path | str) -> d
         f"Episodes paired by (method, task, seed, instance); unpaired and left out: {lone_a} of "
         f"A, {lone_b} of B. Steps are planned steps to success over the starts both solved.",
         "",
+        *_look_lines(episodes_a, episodes_b),
         "| method | task | pairs | A successes | B successes | only A | only B | both "
         "| A steps | B steps |",
         "|---|---|---:|---:|---:|---:|---:|---:|---:|---:|",

@@ -28,6 +28,7 @@ __all__ = [
     "look_of",
     "options_of",
     "resolve_options",
+    "run_appearance",
 ]
 
 PIXEL_METHODS: tuple[str, ...] = ("vlmpc-pd", "vp2-mppi")
@@ -180,6 +181,15 @@ def look_of(options: RunOptions, instance: int) -> Any:
     if options.appearance_suite is not None:
         return suite_look(options.appearance_suite, instance, options.light_scale)
     return Look(options.table_rgb, options.light_scale)
+
+
+def run_appearance(options: RunOptions) -> dict[str, Any]:
+    """What run.json says of a run's look: the fixed look, or the suite's rule and looks."""
+    from vlmpc.appearance import suite_description
+
+    if options.appearance_suite is not None:
+        return suite_description(options.appearance_suite, options.light_scale)
+    return dict(look_of(options, 0).as_dict(), goal_look=options.goal_look)
 
 
 @dataclass(frozen=True)

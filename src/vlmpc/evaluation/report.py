@@ -9,7 +9,8 @@ Reads ``RUN_DIR/run.json`` and every ``RUN_DIR/episodes/<method>/<task>/*.json``
                            worlds that score a reward (the board), the mean final reward in
                            [0, 100] (the paper's Table II column for "move all blocks to
                            different areas"); the ablation table (paper Table III: success rate
-                           and time per task and method)
+                           and time per task and method); success per look when the episodes
+                           ran in several (e.g. ``--appearance-suite tablecloth3``)
     results.csv            the per-(method, task) numbers, plus one "all" row per method
     success_by_task.png    bar chart of success per task, one bar per method (paper Fig. 5)
     ablation.png           the ablation table as a figure
@@ -37,7 +38,9 @@ from vlmpc.evaluation.report_data import (
     CorruptEpisodeWarning,
     EpisodeScan,
     Row,
+    appearance_lines,
     load_episodes,
+    look_rows,
     scan_episodes,
     summarise,
     version_lines,
@@ -112,6 +115,7 @@ def _header(
         f"GPU {machine.get('cuda') or 'none'}",
         f"- **Command**: `{command}`",
         *version_lines(meta, episodes),
+        *appearance_lines(episodes),
     ]
     resumes = len(meta.get("invocations", [])) - 1
     if resumes > 0:
@@ -138,6 +142,20 @@ def _main_table(rows: Sequence[Row]) -> list[str]:
             f"{_fmt(r.mean_steps_to_success, 1)} | {_fmt(r.vlm_calls_per_step)} | "
             f"{_fmt(r.vlm_seconds_per_step, 3)} |"
             + (f" {_fmt(r.mean_reward, 1)} |" if rewarded else "")
+        )
+    return lines
+
+
+def _look_table(rows: Sequence[tuple[str, Row]]) -> list[str]:
+    lines = [
+        "| look | method | task | episodes | successes | success % | 95 % CI (Wilson) |",
+        "|---|---|---|---:|---:|---:|---|",
+    ]
+    for label, r in rows:
+        name = f"**{r.task}**" if r.task == "all" else r.task
+        lines.append(
+            f"| {label} | {r.method} | {name} | {r.episodes} | {r.successes} | "
+            f"{_pct(r.success_rate)} | {_pct(r.ci_low)}–{_pct(r.ci_high)} |"
         )
     return lines
 
@@ -252,6 +270,9 @@ def write_report(run_dir: Path | str, out: Path | str | None = None) -> dict[str
     tasks, methods, cells = _ablation(rows)
     lines = _header(run_dir, meta, episodes, scan.corrupt_note())
     lines += ["", "## Success per method and task", "", *_main_table(rows), ""]
+    by_look = look_rows(episodes, config.get("methods", ()), config.get("tasks", ()))
+    if len({label for label, _ in by_look}) > 1:
+        lines += ["## Success per look", "", *_look_table(by_look), ""]
     lines += [
         "Time and planned steps to success average over the successful episodes only; "
         "VLM latency is the wall time of the VLM questions (with a cache: hits included)."

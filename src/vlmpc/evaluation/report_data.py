@@ -4,8 +4,10 @@ Reads every ``RUN_DIR/episodes/<method>/<task>/seed*-inst*.json`` (the layout of
 `vlmpc.evaluation.runner`), keeping note of the files that cannot be read
 (`scan_episodes`, `load_episodes`); says which software versions the episodes ran on
 (`version_lines`); and pools them into one `Row` per (method, task) and one "all" row per method
-(`summarise`), with a 95 % Wilson interval on each success rate (`wilson_interval`). The report's
-tables, plots and files are written by `vlmpc.evaluation.report`, which re-exports these names.
+(`summarise`), with a 95 % Wilson interval on each success rate (`wilson_interval`); and says
+which looks the episodes ran in (`appearance_lines`), with success per look (`look_rows`). The
+report's tables, plots and files are written by `vlmpc.evaluation.report`, which re-exports
+these names.
 """
 
 from __future__ import annotations
@@ -23,7 +25,10 @@ __all__ = [
     "CorruptEpisodeWarning",
     "EpisodeScan",
     "Row",
+    "appearance_lines",
     "load_episodes",
+    "look_label",
+    "look_rows",
     "scan_episodes",
     "summarise",
     "version_lines",
@@ -234,3 +239,57 @@ def summarise(
         if mine:
             rows.append(_row(m, "all", mine))
     return rows
+
+
+def look_label(episode: dict[str, Any]) -> str:
+    """The label of an episode's look ("default" for records from before looks were kept)."""
+    look = episode.get("appearance")
+    if isinstance(look, dict):
+        return str(look.get("label") or "default")
+    return "default"
+
+
+def appearance_lines(episodes: Sequence[dict[str, Any]]) -> list[str]:
+    """The report lines on the episodes' looks: which looks (and how many episodes each), how
+    many goal images were re-rendered in the episode's look, how many episodes ran in another
+    look than their goal images (warned), and how many goal images were resized."""
+    counts: dict[str, int] = {}
+    for e in episodes:
+        counts[look_label(e)] = counts.get(look_label(e), 0) + 1
+    looks = "; ".join(f"{label} ({n})" for label, n in counts.items())
+    suites = list(
+        dict.fromkeys(str(e["appearance_suite"]) for e in episodes if e.get("appearance_suite"))
+    )
+    lines = [f"- **Appearance**: {looks}" + (f" (suite {', '.join(suites)})" if suites else "")]
+    rerendered = sum(1 for e in episodes if e.get("goal_rerendered"))
+    if rerendered:
+        lines.append(
+            f"- Goal images re-rendered in the episode's look from the goal states: {rerendered} "
+            "episode(s)"
+        )
+    warned = [e for e in episodes if e.get("appearance_warning")]
+    if warned:
+        lines.append(
+            f"- **Warning: {len(warned)} episode(s) ran in another look than their goal images** "
+            f"(e.g. {warned[0]['appearance_warning']})"
+        )
+    resized = [e for e in episodes if e.get("goal_resized_from")]
+    if resized:
+        e = resized[0]
+        lines.append(
+            f"- **Warning: {len(resized)} episode(s) had their goal image resized** for the pixel "
+            f"cost (e.g. {e['goal_resized_from']} -> {e.get('goal_resized_to')})"
+        )
+    return lines
+
+
+def look_rows(
+    episodes: Sequence[dict[str, Any]],
+    methods: Sequence[str] = (),
+    tasks: Sequence[str] = (),
+) -> list[tuple[str, Row]]:
+    """(look label, row) for every look of the episodes: `summarise` within each look."""
+    groups: dict[str, list[dict[str, Any]]] = {}
+    for e in episodes:
+        groups.setdefault(look_label(e), []).append(e)
+    return [(label, r) for label, eps in groups.items() for r in summarise(eps, methods, tasks)]

@@ -46,7 +46,7 @@ from pathlib import Path
 from typing import Any
 
 from vlmpc.atomic import write_json_atomic
-from vlmpc.evaluation.options import RunOptions, options_of, resolve_options
+from vlmpc.evaluation.options import RunOptions, options_of, resolve_options, run_appearance
 from vlmpc.evaluation.parallel import _drain_ray as _drain_ray
 from vlmpc.evaluation.parallel import _init_worker, _run_pool, _run_ray
 from vlmpc.versions import environment_versions
@@ -309,6 +309,7 @@ def _prepare(run_dir: Path, config: EvalConfig, command: Sequence[str]) -> None:
             "command": list(command),
             "machine": machine_info(),
             "versions": environment_versions(),
+            "appearance": run_appearance(config),
             "created": now,
             "invocations": [invocation],
         }

@@ -1,0 +1,261 @@
+"""Appearance options: looks, their validation, goal images in the episode's look, the
+tablecloth suite through `vlmpc eval` and `vlmpc report`, and resized goal images recorded.
+
+The episodes run in "lookworld", a world defined here: the slide world of tests/worlds drawn on
+a table whose colour and light follow the request's look, with its goal state stored (so its
+goal image can be re-rendered), a copy in the same look for the simulator predictor, and
+variants without re-rendering and with an oversized goal image.
+"""
+
+from __future__ import annotations
+
+import importlib.util
+import json
+import logging
+import sys
+from collections.abc import Iterator
+from dataclasses import replace
+from pathlib import Path
+from typing import Any
+
+import numpy as np
+import pytest
+
+from vlmpc.appearance import DEFAULT_LOOK, TABLECLOTH3, Look, parse_rgb, suite_look
+from vlmpc.cli import main
+from vlmpc.evaluation.compose import EpisodeConfig, build_episode
+from vlmpc.evaluation.record import play
+from vlmpc.evaluation.report import write_report
+from vlmpc.evaluation.runner import EvalConfig, run_eval
+from vlmpc.types import Task
+from vlmpc.worlds import WorldBuild, WorldRequest, register, unregister
+
+_SLIDE = Path(__file__).parent / "worlds" / "slide_world.py"
+
+
+def _slide_module() -> Any:
+    name = "vlmpc_test_slide_for_looks"
+    if name not in sys.modules:
+        spec = importlib.util.spec_from_file_location(name, _SLIDE)
+        assert spec is not None and spec.loader is not None
+        module = importlib.util.module_from_spec(spec)
+        sys.modules[name] = module
+        spec.loader.exec_module(module)
+    return sys.modules[name]
+
+
+slide = _slide_module()
+
+
+class LookEnv(slide.SlideEnv):  # type: ignore[misc, name-defined]
+    """The slide env on a table of the look's colour, lit by ``light_scale``."""
+
+    def __init__(self, task: str, image_size: int, look: Look, world: str = "lookworld") -> None:
+        super().__init__(task, image_size)
+        self.look, self.world_name = look, world
+
+    def observe(self) -> Any:
+        obs = super().observe()
+        return replace(obs, privileged=replace(obs.privileged, world=self.world_name))
+
+    def render(self) -> np.ndarray:
+        img = super().render().astype(np.float64)
+        table = np.all(img == 90, axis=-1)
+        if self.look.table_rgb is not None:
+            img[table] = 255 * np.asarray(self.look.table_rgb)
+        return np.clip(img * self.look.light_scale, 0, 255).astype(np.uint8)
+
+
+def _goal_state(start: np.ndarray) -> np.ndarray:
+    return np.array([*start[2:], *start[2:]])  # the square on the marker
+
+
+def _build(
+    request: WorldRequest, goal_size: int | None = None, world: str = "lookworld"
+) -> WorldBuild:
+    look = Look(request.table_rgb, request.light_scale)
+    size = request.predictor_size or request.image_size or slide.SIZE
+    env = LookEnv(request.task, size, look, world)
+    env.reset(seed=request.instance)
+    start = env.get_state()
+    drawer = LookEnv(request.task, goal_size or size, DEFAULT_LOOK)  # goal files: default look
+    drawer.set_state(_goal_state(start))
+    task = Task(request.task, "slide the red square onto the green one", drawer.render())
+    return WorldBuild(env, task, start, goal_state=_goal_state(start), goal_look=DEFAULT_LOOK)
+
+
+def _render_state(env: LookEnv, state: np.ndarray) -> np.ndarray:
+    env.set_state(state)
+    return env.render()
+
+
+LOOK_WORLD = replace(
+    slide.SPEC,
+    name="lookworld",
+    build=_build,
+    copy=lambda live: LookEnv(live.task, live.image_size, live.look, live.world_name),
+    appearance=True,
+    render_state=_render_state,
+)
+
+
+@pytest.fixture(autouse=True)
+def worlds() -> Iterator[None]:
+    register(LOOK_WORLD, replace=True)
+    fixed = replace(LOOK_WORLD, name="lookfixed", render_state=None)
+    register(replace(fixed, build=lambda r: _build(r, world="lookfixed")), replace=True)
+    big = replace(LOOK_WORLD, name="lookbig", build=lambda r: _build(r, 48, "lookbig"))
+    register(big, replace=True)
+    yield
+    for name in ("lookworld", "lookfixed", "lookbig"):
+        unregister(name)
+
+
+TINY: dict[str, Any] = {
+    "predictor": "simulator",
+    "num_samples": 4,
+    "horizon": 2,
+    "max_steps": 3,
+}
+NAVY = TABLECLOTH3[1][1]
+
+
+def test_looks_parse_and_validate() -> None:
+    assert parse_rgb("0.1, 0.2,0.3") == (0.1, 0.2, 0.3) and parse_rgb([0, 1, 0]) == (0, 1, 0)
+    for bad in ("1,2", "0.1,0.2,1.5", "a,b,c", [0.1, 0.2]):
+        with pytest.raises(ValueError, match=r"^--table-rgb must be 3 comma-separated"):
+            parse_rgb(bad)
+    assert Look().is_default and Look().label == "default"
+    look = Look((0.1, 0.15, 0.4), 0.3, "navy")
+    assert look.label == "table navy (0.1,0.15,0.4), light ×0.3"
+    assert Look.from_dict(look.as_dict()) == look and Look.from_dict(None) == DEFAULT_LOOK
+    assert look.same_as(Look((0.1, 0.15, 0.4), 0.3)) and not look.same_as(Look((0.1, 0.15, 0.4)))
+
+
+def test_tablecloth3_changes_colour_every_10_instances() -> None:
+    names = [suite_look("tablecloth3", j).name for j in (0, 9, 10, 19, 20, 29, 30)]
+    assert names == ["sand", "sand", "navy", "navy", "moss", "moss", "sand"]
+    assert len({rgb for _, rgb in TABLECLOTH3}) == 3
+
+
+@pytest.mark.parametrize(
+    ("kwargs", "message"),
+    [
+        ({"table_rgb": "1,2"}, r"^--table-rgb must be 3 comma-separated values in \[0, 1\]"),
+        ({"light_scale": 4.0}, r"^--light-scale must be a number in \[0, 3\]"),
+        ({"appearance_suite": "picnic"}, r"^--appearance-suite must be one of tablecloth3"),
+        ({"goal_look": "both"}, r"^--goal-look must be one of"),
+        ({"appearance_suite": "tablecloth3", "table_rgb": "0,0,0"}, "both set the table"),
+        ({"env": "toy", "light_scale": 0.5}, "the toy world has no appearance options"),
+        ({"env": "toy", "appearance_suite": "tablecloth3"}, "no appearance options"),
+    ],
+)
+def test_bad_appearance_options_are_one_line_errors(kwargs: dict[str, Any], message: str) -> None:
+    kwargs = {"env": "lookworld", **kwargs}
+    with pytest.raises(ValueError, match=message) as info:
+        EpisodeConfig(**kwargs)
+    assert "\n" not in str(info.value)
+
+
+def test_cli_refuses_a_look_where_the_world_has_none(
+    tmp_path: Path, capsys: pytest.CaptureFixture[str]
+) -> None:
+    code = main(["run", "--env", "toy", "--light-scale", "0.5", "--out", str(tmp_path / "x")])
+    err = capsys.readouterr().err.strip()
+    assert code == 2 and len(err.splitlines()) == 1 and "--light-scale" in err
+    code = main(["eval", "--suite", "toy", "--table-rgb", "2,0,0", "--out", str(tmp_path / "y")])
+    err = capsys.readouterr().err.strip()
+    assert code == 2 and len(err.splitlines()) == 1 and "--table-rgb must be" in err
+
+
+def test_goal_image_rerendered_in_the_episodes_look() -> None:
+    plain = build_episode(EpisodeConfig(env="lookworld", instance=2, **TINY))
+    navy = build_episode(EpisodeConfig(env="lookworld", instance=2, table_rgb=NAVY, **TINY))
+    assert plain.description["goal_rerendered"] is False
+    assert navy.description["goal_rerendered"] is True
+    assert navy.description["appearance"]["table_rgb"] == list(NAVY)
+    assert navy.description["goal_appearance"]["label"] == "default"
+    assert plain.task.goal_image is not None and navy.task.goal_image is not None
+    expected = LookEnv("reach", slide.SIZE, Look(NAVY))
+    expected.set_state(_goal_state(navy.reset_state))
+    assert np.array_equal(navy.task.goal_image, expected.render())
+    assert not np.array_equal(navy.task.goal_image, plain.task.goal_image)
+    # the same instance in another look: the identity (goal file's instance) is unchanged
+    assert navy.description["instance_sha256"] == plain.description["instance_sha256"]
+    # the episode still starts at the instance's start, and the simulator copy shares the look
+    first = navy.env.reset(state=navy.reset_state).image
+    assert np.all(first[0, 0] == (255 * np.asarray(NAVY)).astype(np.uint8))
+    assert navy.recorder.inner.sim.look == Look(NAVY)
+
+
+@pytest.mark.parametrize(
+    ("world", "goal_look", "why"),
+    [("lookworld", "file", "--goal-look file"), ("lookfixed", "run", "cannot re-render")],
+)
+def test_a_look_that_differs_from_the_goals_warns(
+    world: str, goal_look: str, why: str, caplog: pytest.LogCaptureFixture
+) -> None:
+    config = EpisodeConfig(env=world, light_scale=0.5, goal_look=goal_look, **TINY)
+    with caplog.at_level(logging.WARNING, logger="vlmpc.episode"):
+        episode = build_episode(config)
+    warning = episode.description["appearance_warning"]
+    assert episode.description["goal_rerendered"] is False
+    assert why in warning and "light ×0.5" in warning and "\n" not in warning
+    assert [r.getMessage() for r in caplog.records] == [warning]
+    summary = play(episode, None, figures=False, plans=False)
+    assert summary["appearance_warning"] == warning
+    assert summary["world_request"]["light_scale"] == 0.5
+
+
+def test_a_resized_goal_image_is_recorded(caplog: pytest.LogCaptureFixture) -> None:
+    with caplog.at_level(logging.WARNING, logger="vlmpc.episode"):
+        episode = build_episode(EpisodeConfig(env="lookbig", **TINY))
+    assert episode.description["goal_resized_from"] == [48, 48]
+    assert episode.description["goal_resized_to"] == [slide.SIZE, slide.SIZE]
+    assert len(caplog.records) == 1 and "48x48" in caplog.records[0].getMessage()
+    same = build_episode(EpisodeConfig(env="lookworld", **TINY))
+    assert "goal_resized_from" not in same.description
+
+
+def test_tablecloth_suite_through_eval_and_report(tmp_path: Path) -> None:
+    config = EvalConfig(
+        suite="lookworld",
+        tasks=("reach",),
+        instances=21,
+        appearance_suite="tablecloth3",
+        **TINY,
+    )
+    progress = run_eval(tmp_path, config, ["test"])
+    assert len(progress.done) == 21 and not progress.failed
+    names = {}
+    for j in range(21):
+        e = json.loads((tmp_path / f"episodes/vlmpc/reach/seed1-inst{j}.json").read_text())
+        names[j] = e["appearance"]["name"]
+        assert e["appearance_suite"] == "tablecloth3" and e["goal_rerendered"] is True
+        assert e["world_request"]["table_rgb"] == list(dict(TABLECLOTH3)[names[j]])
+    assert [names[j] for j in (0, 9, 10, 19, 20)] == ["sand", "sand", "navy", "navy", "moss"]
+    meta = json.loads((tmp_path / "run.json").read_text())
+    assert meta["config"]["appearance_suite"] == "tablecloth3"
+    assert [look["name"] for look in meta["appearance"]["looks"]] == ["sand", "navy", "moss"]
+    report = write_report(tmp_path)["markdown"].read_text()
+    assert "## Success per look" in report
+    section = report.split("## Success per look")[1].split("##")[0]
+    rows = [line for line in section.splitlines() if line.startswith("| table")]
+    counts = {
+        line.split("|")[1].strip(): int(line.split("|")[4]) for line in rows if "**all**" in line
+    }
+    assert counts == {
+        "table sand (0.85,0.76,0.58)": 10,
+        "table navy (0.1,0.15,0.4)": 10,
+        "table moss (0.25,0.45,0.25)": 1,
+    }
+    assert "- **Appearance**:" in report and "(suite tablecloth3)" in report
+
+
+def test_one_look_has_no_per_look_table(tmp_path: Path) -> None:
+    config = EvalConfig(suite="lookworld", tasks=("reach",), instances=2, light_scale=0.3, **TINY)
+    run_eval(tmp_path, config, ["test"])
+    meta = json.loads((tmp_path / "run.json").read_text())
+    assert meta["appearance"]["light_scale"] == 0.3 and meta["appearance"]["goal_look"] == "run"
+    report = write_report(tmp_path)["markdown"].read_text()
+    assert "## Success per look" not in report and "light ×0.3 (2)" in report
