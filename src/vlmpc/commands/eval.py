@@ -12,6 +12,11 @@ Examples::
     vlmpc eval --ray-address auto --out /shared/runs/big       # needs: pip install 'vlmpc[ray]'
     vlmpc eval --suite toy --tasks all --instances 3 --samples 8 --horizon 3 --out runs/toy
     vlmpc eval --suite board --tasks all --instances 50 --predictor simulator --out runs/board
+    vlmpc eval --tasks all --appearance-suite tablecloth3 --out runs/tablecloth   # paper §V-B
+
+``--appearance-suite tablecloth3`` is the paper's protocol of three tablecloths changed every 10
+trials: instance j runs on colour (j // 10) mod 3 of `vlmpc.appearance.TABLECLOTH3` (sand, navy,
+moss), its goal image re-rendered in that look; `vlmpc report` then adds success per look.
 
 A suite is a registered world and takes its defaults (goal kind, preset, episode length): the
 block board, for instance, runs language instructions only, so vp2-mppi and vlmpc-pd (which need

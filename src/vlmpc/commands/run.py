@@ -21,6 +21,14 @@ parameter of the planner preset (see `vlmpc.config`). Examples::
     vlmpc run --env board --task block_to_area --seed 1 --predictor simulator --out runs/board
     vlmpc run --env board --instruction "push the red moon to the top left corner" \
         --predictor dmvfn --checkpoint checkpoints/board-adapt --out runs/board-moon
+    vlmpc run --task push_red --table-rgb 0.1,0.15,0.4 --light-scale 0.3 --out runs/dark
+
+``--table-rgb R,G,B`` and ``--light-scale X`` set the look (`vlmpc.appearance`; RoboDesk's desk
+and lights, the board's table around the board and its lights; other worlds refuse them). The
+goal image is re-rendered from the instance's goal state in the episode's look unless
+``--goal-look file`` keeps the goal file's image (then a look that differs is warned about, in
+one line, and recorded); episode.json records ``appearance``, ``goal_appearance`` and
+``goal_rerendered``.
 """
 
 from __future__ import annotations
@@ -117,9 +125,10 @@ def run(args: argparse.Namespace) -> int:
     finally:
         episode.close()
     d = episode.description
+    look = d.get("appearance", {}).get("label", "default")
     print(
         f"{config.task} instance {config.instance} ({config.method}, VLM {d['vlm']}, "
-        f"predictor {d['predictor']}, N={d['num_samples']} T={d['horizon']}): "
+        f"predictor {d['predictor']}, N={d['num_samples']} T={d['horizon']}, look {look}): "
         f"success={summary['success']} after {summary['steps']} steps "
         f"({summary['stop_reason']}), {summary['wall_s']:.1f} s; wrote {out}/episode.mp4, "
         "episode.json" + ("" if args.no_figures else ", steps/*.png")

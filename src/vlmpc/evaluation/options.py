@@ -95,11 +95,12 @@ class RunOptions:
     instruction: str | None = field(default=None, metadata=_opt("a fixed instruction"))
     image_size: int | None = field(default=None, metadata=_opt("observation side (pixels)"))
     table_rgb: tuple[float, float, float] | None = field(
-        default=None, metadata=_opt("table colour R,G,B in [0, 1] (world default)")
+        default=None, metadata=_opt("table colour R,G,B in [0, 1]")
     )
     light_scale: float = field(default=1.0, metadata=_opt("light strength factor in [0, 3]"))
     appearance_suite: str | None = field(
-        default=None, metadata=_opt("a look per instance: tablecloth3 (colour j//10 mod 3)")
+        default=None,
+        metadata=_opt("a look per instance: tablecloth3 (colour j//10 mod 3); unset: one look"),
     )
     goal_look: str = field(
         default="run",
