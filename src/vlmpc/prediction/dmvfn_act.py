@@ -31,6 +31,7 @@ import torch
 import torch.nn.functional as F
 from torch import nn
 
+from vlmpc.prediction.layout import concat_channels, is_channels_last
 from vlmpc.prediction.warp import backward_warp
 
 __all__ = ["DMVFNAct", "DMVFNActConfig", "DMVFNOutput"]
@@ -160,11 +161,6 @@ def _zero(layer: nn.Conv2d | nn.ConvTranspose2d) -> None:
         nn.init.zeros_(layer.bias)
 
 
-def _planes(actions: torch.Tensor, height: int, width: int) -> torch.Tensor:
-    """(B, P) -> (B, P, h, w) constant planes (eq. 5's broadcast)."""
-    return actions[:, :, None, None].expand(-1, -1, height, width)
-
-
 class VoxelFlowBlock(nn.Module):
     """One MVFB: a coarse path at 1/scale and a fine path at 1/2, fused by a transposed conv.
 
@@ -185,19 +181,28 @@ class VoxelFlowBlock(nn.Module):
             nn.init.zeros_(self.film.weight)
             nn.init.zeros_(self.film.bias)
 
+    def uses_channels_last(self) -> bool:
+        """Whether the weights are channels-last (the layout to build the inputs in)."""
+        return is_channels_last(self.head.weight)
+
     def forward(
-        self, image: torch.Tensor, flow: torch.Tensor, actions: torch.Tensor
+        self, full: torch.Tensor, actions: torch.Tensor
     ) -> tuple[torch.Tensor, torch.Tensor]:
-        """Args: image (B, 13, H, W), flow (B, 4, H, W), actions (B, 3A). Returns Δflow, Δmask."""
-        _, _, height, width = image.shape
-        full = torch.cat((image, flow, _planes(actions, height, width)), dim=1)
+        """Args: full (B, 13 + 4 + 3A, H, W) = image, flow, action planes; actions (B, 3A).
+
+        Returns Δflow (B, 4, H, W), Δmask (B, 1, H, W).
+        """
+        _, _, height, width = full.shape
+        nhwc = self.uses_channels_last()
         if self.scale == 1:
             coarse = full
         else:
+            # Resizing the constant action planes returns them exactly (bilinear weights of a
+            # 2x or 4x reduction are halves), and dividing by a power of two commutes exactly
+            # with the resize: the same values as resizing image and flow apart, in one pass.
             h, w = height // self.scale, width // self.scale
-            small = F.interpolate(image, size=(h, w), mode="bilinear", align_corners=False)
-            small_flow = F.interpolate(flow, size=(h, w), mode="bilinear", align_corners=False)
-            coarse = torch.cat((small, small_flow / self.scale, _planes(actions, h, w)), dim=1)
+            coarse = F.interpolate(full, size=(h, w), mode="bilinear", align_corners=False)
+            coarse[:, _IMAGE_CHANNELS : _IMAGE_CHANNELS + _FLOW_CHANNELS] /= self.scale
         feat = self.down(coarse)  # (B, c, h/4, w/4)
         if self.film is not None:
             gamma, beta = self.film(actions).chunk(2, dim=1)
@@ -208,8 +213,8 @@ class VoxelFlowBlock(nn.Module):
             feat, size=(height // 2, width // 2), mode="bilinear", align_corners=False
         )
         fine = self.fine(full)  # (B, 8, H/2, W/2)
-        out = self.head(torch.cat((feat, fine), dim=1))  # (B, 5, H, W)
-        return out[:, :4], out[:, 4:5]
+        out = self.head(concat_channels([feat, fine], height // 2, width // 2, nhwc))
+        return out[:, :4], out[:, 4:5]  # (B, 5, H, W) split
 
 
 class Router(nn.Module):
@@ -260,12 +265,13 @@ class RGBHead(nn.Module):
         actions: torch.Tensor,
     ) -> torch.Tensor:
         _, _, height, width = merged.shape
-        x = torch.cat((merged, cur, mask, flow, _planes(actions, height, width)), dim=1)
+        nhwc = is_channels_last(self.up.weight)
+        x = concat_channels([merged, cur, mask, flow, actions], height, width, nhwc)
         feat = self.down(x)
         feat = self.body(feat) + feat
         out = merged + self.up(feat)
         if self.full is not None:
-            out = out + self.full(torch.cat((out, x), dim=1))
+            out = out + self.full(concat_channels([out, x], height, width, nhwc))
         return out.clamp(0.0, 1.0)
 
 
@@ -340,6 +346,14 @@ class DMVFNAct(nn.Module):
         mask = prev.new_zeros(batch, 1, height, width)
         warped_prev, warped_cur = prev, cur
         blocks: list[torch.Tensor] = []
+        # Every block's input, built once in the weights' layout (vlmpc.prediction.layout); per
+        # block only the warps, mask and flow (11 channels) are rewritten, frames and planes stay.
+        first = self.blocks[0]
+        assert isinstance(first, VoxelFlowBlock)
+        nhwc = first.uses_channels_last()
+        parts = [prev, cur, warped_prev, warped_cur, mask, flow, acts]
+        base = concat_channels(parts, height, width, nhwc)
+        fresh = True  # base holds the current warps, mask and flow
         for k, block in enumerate(self.blocks):
             gate = None
             if gates is not None:
@@ -348,8 +362,15 @@ class DMVFNAct(nn.Module):
                     if return_blocks:
                         blocks.append(self._merge(warped_prev, warped_cur, mask))
                     continue
-            image = torch.cat((prev, cur, warped_prev, warped_cur, mask), dim=1)
-            d_flow, d_mask = block(image, flow, acts)
+            # with autograd an earlier block's input must stay as it was: write into a copy
+            full = base.clone() if torch.is_grad_enabled() else base
+            if not fresh:
+                full[:, 6:9] = warped_prev
+                full[:, 9:12] = warped_cur
+                full[:, 12:13] = mask
+                full[:, 13:17] = flow
+            fresh = False
+            d_flow, d_mask = block(full, acts)
             if gate is not None:
                 g = gate[:, None, None, None]
                 d_flow, d_mask = d_flow * g, d_mask * g
