@@ -259,3 +259,37 @@ def test_one_look_has_no_per_look_table(tmp_path: Path) -> None:
     assert meta["appearance"]["light_scale"] == 0.3 and meta["appearance"]["goal_look"] == "run"
     report = write_report(tmp_path)["markdown"].read_text()
     assert "## Success per look" not in report and "light ×0.3 (2)" in report
+
+
+def test_robodesk_rerenders_its_goal_in_the_look() -> None:
+    from vlmpc.envs.robodesk_goals import load_goals
+
+    goals = load_goals("goals/robodesk", "push_red")
+    navy = build_episode(EpisodeConfig(task="push_red", table_rgb=NAVY, **TINY))
+    try:
+        assert navy.description["goal_rerendered"] is True
+        assert navy.goal_image is not None and navy.task.goal_image is not None
+        changed = np.abs(navy.goal_image.astype(int) - goals.goal_images[0]).max(axis=-1) > 30
+        assert 0.2 < changed.mean() < 0.9  # the desk, not the whole frame
+        sim = navy.recorder.inner.sim
+        assert sim.table_rgb == NAVY and sim.light_scale == 1.0
+        # in the default look the re-render is the goal file's image, bit for bit
+        plain = sim.__class__("push_red")
+        plain.set_state(goals.goal_states[0])
+        assert np.array_equal(plain.render_image(), goals.goal_images[0])
+        plain.close()
+    finally:
+        navy.close()
+
+
+def test_board_table_and_light_follow_the_look() -> None:
+    plain = build_episode(EpisodeConfig(env="board", **TINY))
+    dark = build_episode(EpisodeConfig(env="board", table_rgb=NAVY, light_scale=0.5, **TINY))
+    a = plain.env.reset(state=plain.reset_state).image.astype(float)
+    b = dark.env.reset(state=dark.reset_state).image.astype(float)
+    assert b.mean() < 0.7 * a.mean()
+    assert dark.recorder.inner.sim.appearance.table_rgb == NAVY
+    assert dark.description["goal_rerendered"] is False  # language tasks: no goal image
+    assert "appearance_warning" not in dark.description
+    plain.close()
+    dark.close()
