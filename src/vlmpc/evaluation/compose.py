@@ -268,7 +268,7 @@ def goal_in_look(
     can = spec.render_state is not None and built.goal_state is not None
     if config.goal_look == "run" and can:
         assert spec.render_state is not None and built.goal_state is not None
-        image = spec.render_state(built.env, built.goal_state)
+        image = np.array(spec.render_state(built.env, built.goal_state))  # own, writable copy
         record["goal_rerendered"] = True
         return Task(task.name, task.instruction, image), record
     why = (
