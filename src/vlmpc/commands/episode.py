@@ -5,6 +5,7 @@ actions, success, timings). Examples::
 
     vlmpc episode --task push_red --out runs/scripted-push_red
     vlmpc episode --task open_drawer --noise 0.1 --seed 3 --out runs/drawer
+    vlmpc episode --task push_red --table-rgb 0.1,0.15,0.4 --light-scale 0.3   # another look
 """
 
 from __future__ import annotations
@@ -21,20 +22,24 @@ def add_arguments(p: argparse.ArgumentParser) -> None:
     p.add_argument("--noise", type=float, default=0.0, help="action noise std (default 0)")
     p.add_argument("--steps", type=int, default=15, help="env steps incl. the zero step (VP²: 15)")
     p.add_argument("--out", default="runs/episode")
+    p.add_argument("--table-rgb", default=None, help="desk colour R,G,B in [0, 1]")
+    p.add_argument("--light-scale", default=1.0, help="light strength factor in [0, 3]")
 
 
 def run(args: argparse.Namespace) -> int:
     import numpy as np
 
+    from vlmpc.appearance import Look
     from vlmpc.envs.robodesk import RoboDeskEnv
     from vlmpc.envs.robodesk_solvers import ScriptedSolver
     from vlmpc.evaluation.video import write_video
 
     if args.steps < 1:
         raise ValueError(f"--steps must be >= 1, got {args.steps}")
+    look = Look(args.table_rgb, args.light_scale)
     out = Path(args.out)
     out.mkdir(parents=True, exist_ok=True)
-    env = RoboDeskEnv(args.task)
+    env = RoboDeskEnv(args.task, table_rgb=look.table_rgb, light_scale=look.light_scale)
     solver = ScriptedSolver(args.task, noise=args.noise, rng=np.random.default_rng(args.seed))
     obs = env.reset(seed=args.seed)
     frames, records, success = [obs.image], [], False
@@ -62,6 +67,7 @@ def run(args: argparse.Namespace) -> int:
         "seed": args.seed,
         "policy": "scripted",
         "noise": args.noise,
+        "appearance": look.as_dict(),
         "success": success,
         "steps": records,
     }
