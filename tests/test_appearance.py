@@ -293,3 +293,14 @@ def test_board_table_and_light_follow_the_look() -> None:
     assert "appearance_warning" not in dark.description
     plain.close()
     dark.close()
+
+
+def test_an_episode_in_another_look_replays_exactly() -> None:
+    from vlmpc.evaluation.replay import replay_record
+
+    config = EpisodeConfig(env="lookworld", instance=1, table_rgb=NAVY, light_scale=0.5, **TINY)
+    episode = build_episode(config)
+    summary = json.loads(json.dumps(play(episode, None, figures=False, plans=False)))
+    assert summary["world_request"]["table_rgb"] == list(NAVY)
+    result = replay_record(summary)
+    assert result.hashed and result.first_divergence is None
