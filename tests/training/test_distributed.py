@@ -83,6 +83,23 @@ def test_two_processes_match_one_and_resume_under_another_world_size(store, tmp_
 
 
 @pytest.mark.slow
+def test_time_budget_ends_every_rank_at_the_same_step(store, tmp_path) -> None:
+    out = tmp_path / "timed"
+    proc = _torchrun(["--data", str(store), "--out", str(out), "--minutes", "0.05", *COMMON])
+    text = proc.communicate(timeout=240)[0].decode()
+    # a rank that ran past rank 0's clock would block in the next all-reduce and time out
+    assert proc.returncode == 0, text[-3000:]
+    assert text.count("done: step") == 1
+    rows = [json.loads(x) for x in (out / "metrics.jsonl").read_text().splitlines()]
+    steps = [r for r in rows if "loss" in r]
+    assert [r["step"] for r in steps] == list(range(1, len(steps) + 1)) and len(steps) >= 2
+    # it stopped at the first step that reached the 3 s budget of training time
+    assert steps[-2]["elapsed_s"] <= 3.0 <= steps[-1]["elapsed_s"]  # (logged to 0.01 s)
+    ck = load_checkpoint(out)
+    assert ck.step == len(steps) and ck.meta["world_size"] == 2
+
+
+@pytest.mark.slow
 def test_a_killed_rank_ends_the_job_with_an_error(store, tmp_path) -> None:
     out = tmp_path / "killed"
     proc = _torchrun(["--data", str(store), "--out", str(out), "--steps", "100000", *COMMON])

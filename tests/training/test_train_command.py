@@ -1,3 +1,4 @@
+import dataclasses
 import json
 
 import numpy as np
@@ -92,3 +93,55 @@ def test_train_rejects_bad_arguments(store, tmp_path) -> None:
     assert main([*args, "--steps", "1", "--width", "9"]) == 2
     with pytest.raises(SystemExit):
         main([*args])  # neither --steps nor --minutes
+
+
+def _store(root, names, seed, episodes=6, low=-1.0, high=1.0) -> EpisodeStore:
+    meta = {"world": "toy", "image_size": 16, "action_names": names}
+    dim = len(names)
+    st = EpisodeStore(root, {**meta, "action_low": [low] * dim, "action_high": [high] * dim})
+    rng = np.random.default_rng(seed)
+    for k in range(episodes):
+        episode = square_episode(rng, length=6)
+        if dim != 2:
+            actions = np.zeros((6, dim), np.float32)
+            episode = dataclasses.replace(episode, actions=actions, action_names=tuple(names))
+        st.write(k, episode)
+    return st
+
+
+def test_train_on_several_stores_at_once(tmp_path, capsys) -> None:
+    # three "pre-training datasets" of one action space, the last with wider bounds
+    roots = [tmp_path / f"set{k}" for k in range(3)]
+    stores = [_store(r, ["dx", "dy"], seed=k, high=1.0 + k) for k, r in enumerate(roots)]
+    out = tmp_path / "pre"
+    data_args = [a for r in roots for a in ("--data", str(r))]
+    common = ["--batch", "4", "--width", "0.1", "--no-progress", "--threads", "1"]
+    args = ["train", *data_args, "--out", str(out), "--steps", "2", "--max-episodes", "4"]
+    assert main([*args, *common, "--val-fraction", "0.34"]) == 0
+    ck = load_checkpoint(out)
+    split = [st.split(0.34, seed=0) for st in stores]
+    used = sum(min(4, len(t)) for t, _ in split)  # --max-episodes applies to each store
+    assert ck.meta["train_episodes"] == used > 4
+    assert ck.meta["val_episodes"] == sum(len(v) for _, v in split) > 0
+    assert ck.meta["data"] == [str(r) for r in roots] and ck.meta["world"] == "toy"
+    # the normalisation spans every store's bounds: [-1, 3]
+    assert ck.action_norm.center == (1.0, 1.0) and ck.action_norm.scale == (2.0, 2.0)
+    assert f"{used} training episodes" in capsys.readouterr().out
+    # one store keeps its path as a string (older readers of meta["data"])
+    single = tmp_path / "single"
+    args = ["train", "--data", str(roots[0]), "--out", str(single), "--steps", "1"]
+    assert main([*args, *common]) == 0
+    assert load_checkpoint(single).meta["data"] == str(roots[0])
+
+
+def test_several_stores_must_share_the_action_space(tmp_path, capsys) -> None:
+    a = _store(tmp_path / "a", ["dx", "dy"], seed=0)
+    b = _store(tmp_path / "b", ["dx", "dy", "grip"], seed=1)
+    common = ["--steps", "1", "--no-progress", "--threads", "1", "--width", "0.1"]
+    args = ["train", "--data", str(a.root), "--data", str(b.root), "--out", str(tmp_path / "x")]
+    assert main([*args, *common]) == 2
+    err = capsys.readouterr().err
+    assert f"--data {b.root} has 16 px frames and 3 action axes" in err
+    twice = ["train", "--data", str(a.root), "--data", str(a.root), "--out", str(tmp_path / "y")]
+    assert main([*twice, *common]) == 2
+    assert "names a store twice" in capsys.readouterr().err

@@ -4,6 +4,9 @@ Examples::
 
     # stage 1: pre-train on broad data for 40 minutes of training time
     vlmpc train --data data/robodesk --out checkpoints/robodesk --width 0.5 --batch 16 --minutes 40
+    # ... on several stores at once (e.g. the paper's three imported Open X-Embodiment subsets)
+    vlmpc train --data data/oxe-ur5 --data data/oxe-pusht --data data/oxe-asu --minutes 240 \\
+        --out checkpoints/oxe
     # multi-step (autoregressive) fine-tuning from that checkpoint
     vlmpc train --data data/robodesk --init checkpoints/robodesk --multistep 3 --minutes 15 \\
         --out checkpoints/robodesk-ms3
@@ -43,11 +46,19 @@ from typing import Any
 def add_arguments(p: argparse.ArgumentParser) -> None:
     data = p.add_argument_group("data")
     data.add_argument(
-        "--data", type=Path, required=True, help="episode store (meta.json + episodes/)"
+        "--data",
+        type=Path,
+        action="append",
+        required=True,
+        help="episode store (meta.json + episodes/); repeat to train on several at once (same "
+        "frame size and action axes; windows drawn uniformly over all)",
     )
     data.add_argument("--out", type=Path, required=True, help="run/checkpoint directory")
     data.add_argument(
-        "--max-episodes", type=int, default=None, help="use the first N training episodes"
+        "--max-episodes",
+        type=int,
+        default=None,
+        help="use the first N training episodes (of each --data store)",
     )
     data.add_argument("--val-fraction", type=float, default=0.1, help="held-out episode fraction")
     data.add_argument(
@@ -181,8 +192,9 @@ def run(args: argparse.Namespace) -> int:
             data, args.multistep, args.start_windows, args.effector_weight
         )
         meta = {
-            "data": str(args.data),
-            "world": data.store.meta.get("world"),
+            # one store: its path, as before; several: the list
+            "data": str(args.data[0]) if len(args.data) == 1 else [str(d) for d in args.data],
+            "world": data.world,
             "action_names": list(data.names),
             "train_episodes": len(data.train),
             "val_episodes": len(data.val),

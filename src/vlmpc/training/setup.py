@@ -7,6 +7,7 @@ may be larger than RAM; only actions (and effector boxes) are held in memory.
 
 from __future__ import annotations
 
+from collections.abc import Sequence
 from dataclasses import dataclass, field
 from pathlib import Path
 from typing import Any
@@ -26,43 +27,80 @@ __all__ = ["ModelChoice", "RunData", "build_model", "load_run_data", "make_norm"
 
 @dataclass
 class RunData:
-    """Training and held-out episodes of a store.
+    """Training and held-out episodes of one store or several.
 
     Attributes:
-        store: the store.
-        train: training episodes (memory maps for version-2 stores).
-        val: held-out episodes.
-        image_size, action_dim: of the frames / actions.
-        names: the store's action axis names (may be empty).
+        stores: the stores, in the order given (``store`` is the first).
+        train: training episodes of all stores (memory maps for version-2 stores).
+        val: held-out episodes of all stores.
+        image_size, action_dim: of the frames / actions (the same in every store).
+        names: the action axis names (may be empty; the same in every store).
     """
 
-    store: EpisodeStore
+    stores: list[EpisodeStore]
     train: list[Episode]
     val: list[Episode]
     image_size: int
     action_dim: int
     names: tuple[str, ...]
 
+    @property
+    def store(self) -> EpisodeStore:
+        return self.stores[0]
+
+    @property
+    def world(self) -> str | None:
+        """The stores' common world, None when they differ or name none."""
+        worlds = {st.meta.get("world") for st in self.stores}
+        return str(worlds.pop()) if len(worlds) == 1 and None not in worlds else None
+
+    @property
+    def where(self) -> str:
+        """The store directories, for messages."""
+        return ", ".join(str(st.root) for st in self.stores)
+
 
 def load_run_data(
-    root: Path, max_episodes: int | None = None, val_fraction: float = 0.1
+    roots: Path | Sequence[Path], max_episodes: int | None = None, val_fraction: float = 0.1
 ) -> RunData:
-    """Splits a store as every command does (hash of the file name, seed 0) and opens it.
+    """Splits each store as every command does (hash of the file name, seed 0) and opens them.
+
+    Several stores (pre-training on several datasets at once) train as one set: windows are
+    drawn uniformly over all of them, so a store weighs by its number of windows.
+    ``max_episodes`` applies to each store.
 
     Raises:
-        ValueError: no training episodes.
+        ValueError: a store without training episodes, or stores whose frame size, action
+            dimension or action names differ.
     """
-    store = EpisodeStore(root)
-    train_paths, val_paths = store.split(val_fraction, seed=0)
-    if not train_paths:
-        raise ValueError(f"no training episodes in {root}")
-    train = load_episodes(train_paths, max_episodes)
-    val = load_episodes(val_paths) if val_paths else []
-    first = train[0]
-    names = tuple(store.meta.get("action_names", ()))
-    return RunData(
-        store, train, val, int(first.frames.shape[1]), int(first.actions.shape[1]), names
-    )
+    paths = [Path(roots)] if isinstance(roots, str | Path) else [Path(r) for r in roots]
+    if not paths:
+        raise ValueError("--data needs at least one episode store")
+    if len(set(paths)) != len(paths):
+        raise ValueError(f"--data names a store twice: {[str(p) for p in paths]}")
+    stores, train, val = [], [], []
+    shape: tuple[int, int, tuple[str, ...]] | None = None
+    for root in paths:
+        store = EpisodeStore(root)
+        train_paths, val_paths = store.split(val_fraction, seed=0)
+        if not train_paths:
+            raise ValueError(f"no training episodes in {root}")
+        episodes = load_episodes(train_paths, max_episodes)
+        first = episodes[0]
+        names = tuple(store.meta.get("action_names", ()))
+        this = (int(first.frames.shape[1]), int(first.actions.shape[1]), names)
+        if shape is not None and this != shape:
+            raise ValueError(
+                f"--data {root} has {this[0]} px frames and {this[1]} action axes {list(names)}, "
+                f"{paths[0]} {shape[0]} px and {shape[1]} {list(shape[2])}: convert them to one "
+                "action space first (vlmpc import lerobot --action-keys)"
+            )
+        shape = this
+        stores.append(store)
+        train += episodes
+        val += load_episodes(val_paths) if val_paths else []
+    assert shape is not None
+    return RunData(stores, train, val, *shape)
 
 
 @dataclass
@@ -128,7 +166,7 @@ def build_model(
         from vlmpc.prediction.transfer import remap_actions
 
         if not data.names:
-            raise ValueError(f"{data.store.root}/meta.json names no action axes to map --init onto")
+            raise ValueError(f"{data.where}: meta.json names no action axes to map --init onto")
         model, mapping = remap_actions(model, source, data.names, image_size=data.image_size)
         model.to(device)
         norm = None  # the data's own normalisation
@@ -155,16 +193,18 @@ def make_norm(data: RunData, norm: ActionNorm | None) -> ActionNorm:
         ValueError: the normalisation's axes do not match the data's.
     """
     if norm is None:
-        meta = data.store.meta
-        if "action_low" in meta and "action_high" in meta:
-            norm = ActionNorm.from_bounds(meta["action_low"], meta["action_high"], data.names)
+        metas = [st.meta for st in data.stores]
+        if all("action_low" in m and "action_high" in m for m in metas):
+            # several stores: the bounds that contain every store's
+            low = np.min([np.asarray(m["action_low"], dtype=float) for m in metas], axis=0)
+            high = np.max([np.asarray(m["action_high"], dtype=float) for m in metas], axis=0)
+            norm = ActionNorm.from_bounds(low, high, data.names)
         else:
             actions = np.concatenate([np.asarray(e.actions) for e in data.train])
             norm = ActionNorm.from_data(actions, data.names)
     if norm.dim != data.action_dim:
         raise ValueError(
-            f"{data.store.root} has {data.action_dim} action axes but the checkpoint expects "
-            f"{norm.dim}"
+            f"{data.where} has {data.action_dim} action axes but the checkpoint expects {norm.dim}"
         )
     return norm
 
@@ -176,10 +216,12 @@ def make_windows(
     boxes where the loss or the validation uses them (RoboDesk, board)."""
     from vlmpc.data.effector import effector_boxes, supports_effector
 
-    world = str(data.store.meta.get("world"))
+    world = str(data.world)  # "None" for mixed worlds: no effector boxes
     size = data.image_size
     # projection, not segmentation: ≈ 17k frames would take minutes of renders per run
     boxes, val_boxes = None, None
+    if effector_weight > 0 and data.world is None and len(data.stores) > 1:
+        raise ValueError(f"--effector-weight needs stores of one world, got {data.where}")
     if effector_weight > 0:
         boxes = effector_boxes([e.states for e in data.train], world, size, "projection")
     if supports_effector(world) and data.val:
