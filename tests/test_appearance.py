@@ -304,3 +304,15 @@ def test_an_episode_in_another_look_replays_exactly() -> None:
     assert summary["world_request"]["table_rgb"] == list(NAVY)
     result = replay_record(summary)
     assert result.hashed and result.first_divergence is None
+
+
+def test_look_label_of_old_records_and_of_per_instance_tablecloths() -> None:
+    from vlmpc.evaluation.report_data import look_label
+
+    assert look_label({"success": True}) == "default"
+    assert (
+        look_label({"appearance": Look(NAVY, 0.3).as_dict()}) == "table (0.1,0.15,0.4), light ×0.3"
+    )
+    assert look_label({"appearance": DEFAULT_LOOK.as_dict(), "tablecloth": "blue"}) == (
+        "tablecloth blue"
+    )

@@ -242,11 +242,13 @@ def summarise(
 
 
 def look_label(episode: dict[str, Any]) -> str:
-    """The label of an episode's look ("default" for records from before looks were kept)."""
+    """The label of an episode's look ("default" for records from before looks were kept); a
+    world whose instances carry their own tablecloth (ur5_table) is labelled by it."""
     look = episode.get("appearance")
-    if isinstance(look, dict):
-        return str(look.get("label") or "default")
-    return "default"
+    label = str(look.get("label") or "default") if isinstance(look, dict) else "default"
+    if label == "default" and episode.get("tablecloth"):
+        return f"tablecloth {episode['tablecloth']}"
+    return label
 
 
 def appearance_lines(episodes: Sequence[dict[str, Any]]) -> list[str]:
