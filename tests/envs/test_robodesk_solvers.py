@@ -143,3 +143,21 @@ def test_action_limit_widens_translation_but_not_grip():
     assert abs(a[4]) <= 1.0
     with pytest.raises(ValueError, match="action_limit must be >= 1"):
         ScriptedSolver("open_slide", action_limit=0.5)
+
+
+def test_drawer_strokes_restart_when_the_pull_stalls():
+    from vlmpc.envs.robodesk_solvers import drawer_stroke_waypoints
+
+    handle = np.array([0.0, 0.48, 0.665])
+    solver = ScriptedSolver("open_drawer", strokes=True)
+    pull = drawer_stroke_waypoints({"drawer_handle": handle})[-1].target
+    solver.phase = 3  # pulling
+    for _ in range(3):  # the handle keeps moving: the pull goes on
+        handle = handle - np.array([0.0, 0.01, 0.0])
+        solver.act(fake_obs(drawer_handle=handle, end_effector=pull))
+    assert solver.phase == 3
+    for _ in range(3):  # the handle stops: back to the retreat, the next stroke
+        solver.act(fake_obs(drawer_handle=handle, end_effector=handle))
+    assert solver.phase == 0
+    single = ScriptedSolver("open_drawer")
+    assert len(single.waypoints({"drawer_handle": handle})) == 3

@@ -5,9 +5,16 @@ zero-action step, then up to ``demo_steps - 1`` solver steps (default: the VP² 
 steps). The rollout stops at the first state that passes the task's success test; that state is
 the goal state and its frame the goal image, so with the default every instance is solvable
 within the episode. Seeds that do not succeed are skipped (and counted). Where the scripted
-solver cannot succeed within 15 steps (the slide moves ≈ 2.8 cm per step under the arm's weak
-push; see robodesk_solvers), a longer ``demo_steps`` is recorded in the file, and such instances
-may not be solvable within the VP² episode.
+solver cannot succeed within 15 steps, a longer ``demo_steps`` is recorded in the file, and such
+instances may not be solvable within the VP² episode.
+
+VP²'s scripted demos sent their actions unclipped (its slide push is a_x ≈ 2(1 − q), so |a| up
+to ≈ 2), while its planner stays in [-1, 1]. `DEMO_DEFAULTS` records, per task, the demo step
+limit and action bound the shipped instances were made with: open_slide is demonstrated with
+|a| <= 2 (`RoboDeskEnv.step`'s clip_to; clipped to [-1, 1] the push moves ≈ 2.8 cm a step and
+no start opens within 15 steps), the other tasks with the action space's [-1, 1]. Both are
+recorded in the file (``demo_steps``, ``demo_action_limit``); ``solve_steps`` is each instance's
+own demo length. Rates: docs/results/vp2-instances.
 
 Determinism. An instance is a function of (task, reset seed, noise, demo_steps) alone
 (`demonstrate`): the reset seeds come from ``default_rng([seed, task index])``,
@@ -99,7 +106,10 @@ def make_appearance(
 
 # Per task: (demo step limit, demo action bound) of the shipped instances; other tasks use
 # (EPISODE_STEPS, 1.0). See docs/results/vp2-instances.
-DEMO_DEFAULTS: dict[str, tuple[int, float]] = {}
+DEMO_DEFAULTS: dict[str, tuple[int, float]] = {
+    # VP²'s slide demo pushes at |a| ≈ 2: 30/30 starts open within 15 steps (clipped: 0/30).
+    "open_slide": (EPISODE_STEPS, 2.0),
+}
 
 
 @dataclass
@@ -222,13 +232,15 @@ def demonstrate(
     noise: float = 0.1,
     demo_steps: int = EPISODE_STEPS,
     action_limit: float = 1.0,
+    strokes: bool = True,
 ) -> tuple[np.ndarray, int]:
     """One noisy scripted demonstration of ``env.task`` from reset seed ``seed``.
 
     Resets ``env`` (rendering off), takes one zero-action step, then solver steps until the task
     succeeds or ``demo_steps`` steps are taken; ``env`` is left at the last state (the goal when
     solved). The solver's translation and wrist actions are bounded by ``action_limit`` and
-    sent so (`RoboDeskEnv.step`'s clip_to; 1 = the action space). Returns the start state and
+    sent so (`RoboDeskEnv.step`'s clip_to; 1 = the action space); the drawer is opened in
+    repeated strokes unless ``strokes`` is False (`ScriptedSolver`). Returns the start state and
     the solver steps needed (-1: not solved). Depends on nothing but its arguments: the env's
     earlier rollouts leave no trace (see module docstring).
     """
@@ -236,7 +248,11 @@ def demonstrate(
     env.reset(seed=seed)
     start = env.get_state()
     solver = ScriptedSolver(
-        env.task, noise=noise, rng=np.random.default_rng(seed), action_limit=action_limit
+        env.task,
+        noise=noise,
+        rng=np.random.default_rng(seed),
+        action_limit=action_limit,
+        strokes=strokes,
     )
     clip_to = None if action_limit == 1.0 else action_limit
     out = env.step(np.zeros(5))

@@ -150,6 +150,34 @@ def drawer_waypoints(pos: dict[str, np.ndarray]) -> list[Waypoint]:
     ]
 
 
+# Where the drawer demo lifts the hand between pulls: high above the robot's base (world m).
+DRAWER_RETREAT = np.array([0.0, 0.22, 1.25])
+STALL_M = 0.004  # a pull that moved the handle less than this over two steps has stalled
+
+
+def drawer_stroke_waypoints(pos: dict[str, np.ndarray]) -> list[Waypoint]:
+    """Open the drawer in strokes: hook the bar, pull until the pull stalls, then again.
+
+    Each stroke: 1. retreat up and back to `DRAWER_RETREAT` (the arm, whose elbow sits at its
+    joint limit after a pull, unfolds there: from a low start every downward target lifts it,
+    and straight from a stalled pull the hook lands in front of the bar); 2. hover 10 cm above
+    the gap behind the bar, the gripper's wide side across x (`roll_wrist`); 3. drop behind the
+    bar, 1.5 cm nearer to it than the `drawer_handle` geom centre (at the centre the fingertips
+    of a forward-tilted hand push the drawer front shut); 4. pull towards the robot. A pull gains
+    ≈ 0.05–0.06 before the elbow reaches its limit and the hook rides up over the bar; the
+    solver (``strokes=True``) starts the next stroke once the handle stops (`STALL_M`). Three or
+    four strokes open most starts past 0.2 (success) in 30–60 steps.
+    """
+    h = _at(pos["drawer_handle"], dy=-0.015)
+    flat = roll_wrist(pos, np.array([1.0, 0.0, 0.0]))
+    return [
+        Waypoint(DRAWER_RETREAT.copy(), grip=1.0, tol=0.03, max_steps=8),
+        Waypoint(_at(h, dz=0.10), tol=0.03, max_steps=6, wrist=flat),
+        Waypoint(_at(h, dz=-0.03), tol=0.012, max_steps=2, wrist=flat),
+        Waypoint(_at(h, dy=-0.30, dz=-0.03), tol=0.005),
+    ]
+
+
 def slide_waypoints(pos: dict[str, np.ndarray]) -> list[Waypoint]:
     """Push the slide's vertical handle bar to the right.
 
@@ -169,6 +197,10 @@ def slide_waypoints(pos: dict[str, np.ndarray]) -> list[Waypoint]:
     rides ahead of the sweep circle at the site's speed. Even with no approach at all, 14 steps
     at ≤ 4 cm reach ≤ 0.56 m of the 0.35–0.55 m needed; with the ≥ 3 approach steps (the hand
     starts 0.15–0.4 m from the bar) only starts opened ≳ 0.15 are within reach at all.
+    All of this is at |a| <= 1. VP²'s demos send the push unclipped (|a| ≈ 2: the IK target
+    leads by 2 cm a repeat and the arm pushes twice as hard): with ``action_limit=2`` this
+    solver opens 30 of 30 starts within 15 steps, mean solve step 8 (clipped: 0 of 30 within
+    15, 29 of 30 within 30; docs/results/vp2-instances).
     """
     h = pos["slide_handle"]
     return [
@@ -242,6 +274,8 @@ class ScriptedSolver:
         action_limit: bound of the translation and wrist actions. 1 (default) keeps them in the
             action space; a demonstration may go beyond it as VP²'s scripted demos did
             (`RoboDeskEnv.step`'s ``clip_to``; the grip always stays in [-1, 1]).
+        strokes: open the drawer in repeated strokes (`drawer_stroke_waypoints`) instead of
+            one hook and pull (`drawer_waypoints`); for long demonstrations.
     """
 
     task: str
@@ -252,6 +286,8 @@ class ScriptedSolver:
     phase_steps: int = 0
     mode: str = ""
     action_limit: float = 1.0
+    strokes: bool = False
+    handle_y: list[float] = field(default_factory=list)
 
     def __post_init__(self) -> None:
         if self.action_limit < 1.0:
@@ -269,6 +305,7 @@ class ScriptedSolver:
         self.phase = 0
         self.phase_steps = 0
         self.mode = ""
+        self.handle_y = []
 
     def scene_mode(self, pos: dict[str, np.ndarray]) -> str:
         """A key of the scene's situation; the waypoints restart from the first when it changes."""
@@ -282,7 +319,7 @@ class ScriptedSolver:
         if t.startswith("push_"):
             return button_waypoints(pos, t.removeprefix("push_"))
         if t == "open_drawer":
-            return drawer_waypoints(pos)
+            return drawer_stroke_waypoints(pos) if self.strokes else drawer_waypoints(pos)
         if t == "open_slide":
             return slide_waypoints(pos)
         return off_table_waypoints(pos, t.removesuffix("_off_table"))
@@ -296,6 +333,11 @@ class ScriptedSolver:
         if mode != self.mode:
             self.mode, self.phase, self.phase_steps = mode, 0, 0
         points = self.waypoints(pos)
+        if self.strokes and self.task == "open_drawer":
+            self.handle_y.append(float(pos["drawer_handle"][1]))
+            pulling = self.phase == len(points) - 1 and self.phase_steps >= 3
+            if pulling and self.handle_y[-3] - self.handle_y[-1] < STALL_M:
+                self.phase, self.phase_steps = 0, 0  # the pull stalled: next stroke
         while self.phase < len(points) - 1:
             wp = points[self.phase]
             err = (wp.target - ee)[list(wp.axes)]
