@@ -316,3 +316,10 @@ def test_look_label_of_old_records_and_of_per_instance_tablecloths() -> None:
     assert look_label({"appearance": DEFAULT_LOOK.as_dict(), "tablecloth": "blue"}) == (
         "tablecloth blue"
     )
+
+
+def test_language_goals_neither_warn_nor_record_a_resize() -> None:
+    fixed = build_episode(EpisodeConfig(env="lookfixed", goal="language", light_scale=0.5, **TINY))
+    assert "appearance_warning" not in fixed.description
+    big = build_episode(EpisodeConfig(env="lookbig", goal="language", **TINY))
+    assert "goal_resized_from" not in big.description

@@ -227,7 +227,7 @@ def build_episode(
     description["goals_dir"] = config.goals_dir
     description["instance_sha256"] = identity
     description.update(looks)
-    description.update(goal_resize(full.goal_image, predictor, env, config))
+    description.update(goal_resize(task.goal_image, predictor, env, config))
     return Episode(
         config,
         RecordingEnv(env),
@@ -271,6 +271,8 @@ def goal_in_look(
         image = np.array(spec.render_state(built.env, built.goal_state))  # own, writable copy
         record["goal_rerendered"] = True
         return Task(task.name, task.instruction, image), record
+    if config.goal != "image":
+        return task, record  # the goal image only illustrates the figures: nothing to warn
     why = (
         "--goal-look file"
         if config.goal_look == "file"
