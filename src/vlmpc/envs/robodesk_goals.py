@@ -12,7 +12,8 @@ VP²'s scripted demos sent their actions unclipped (its slide push is a_x ≈ 2(
 to ≈ 2), while its planner stays in [-1, 1]. `DEMO_DEFAULTS` records, per task, the demo step
 limit and action bound the shipped instances were made with: open_slide is demonstrated with
 |a| <= 2 (`RoboDeskEnv.step`'s clip_to; clipped to [-1, 1] the push moves ≈ 2.8 cm a step and
-no start opens within 15 steps), the other tasks with the action space's [-1, 1]. Both are
+no start opens within 15 steps), open_drawer in repeated strokes with |a| <= 3 and demos of up
+to 60 steps, the other tasks with the action space's [-1, 1]. Both are
 recorded in the file (``demo_steps``, ``demo_action_limit``); ``solve_steps`` is each instance's
 own demo length. Rates: docs/results/vp2-instances.
 
@@ -109,6 +110,9 @@ def make_appearance(
 DEMO_DEFAULTS: dict[str, tuple[int, float]] = {
     # VP²'s slide demo pushes at |a| ≈ 2: 30/30 starts open within 15 steps (clipped: 0/30).
     "open_slide": (EPISODE_STEPS, 2.0),
+    # The drawer in repeated strokes (`drawer_stroke_waypoints`), |a| <= 3, up to 60 steps: no
+    # scripted demo opens it within 15 steps (the elbow reaches its joint limit in each pull).
+    "open_drawer": (60, 3.0),
 }
 
 
