@@ -323,3 +323,23 @@ def test_language_goals_neither_warn_nor_record_a_resize() -> None:
     assert "appearance_warning" not in fixed.description
     big = build_episode(EpisodeConfig(env="lookbig", goal="language", **TINY))
     assert "goal_resized_from" not in big.description
+
+
+def test_goals_command_renders_goal_images_in_a_look(tmp_path: Path) -> None:
+    from vlmpc.envs.robodesk_goals import load_goals
+
+    code = main(
+        ["goals", "--out", str(tmp_path), "--tasks", "push_red", "--count", "1",
+         "--table-rgb", "0.1,0.15,0.4"]
+    )  # fmt: skip
+    assert code == 0
+    goals = load_goals(tmp_path, "push_red")
+    assert goals.appearance == {"table_rgb": [0.1, 0.15, 0.4], "light_scale": 1.0}
+    assert goals.demo_steps == 15  # the world's default for the task
+    episode = build_episode(EpisodeConfig(task="push_red", goals_dir=str(tmp_path), **TINY))
+    try:  # a default-look run of navy goals re-renders them in the default look
+        assert episode.description["goal_appearance"]["table_rgb"] == [0.1, 0.15, 0.4]
+        assert episode.description["goal_rerendered"] is True
+    finally:
+        episode.close()
+    assert main(["goals", "--env", "ur5_table", "--out", str(tmp_path), "--light-scale", "2"]) == 2

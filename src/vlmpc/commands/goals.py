@@ -34,7 +34,7 @@ def add_arguments(p: argparse.ArgumentParser) -> None:
         "--demo-steps",
         type=int,
         default=None,
-        help="demonstration step limit (default: the world's; VP²: 15)",
+        help="demonstration step limit (default: the world's for the task; VP²: 15)",
     )
     p.add_argument("--max-tries", type=int, default=400, help="seeds tried per task (default 400)")
     p.add_argument("--verify", action="store_true", help="re-check every goal state")
@@ -85,11 +85,11 @@ def run(args: argparse.Namespace) -> int:
                 + (f" (failing: {bad})" if bad else "")
             )
         return 1 if failed else 0
-    demo_steps = args.demo_steps or tools.demo_steps
-    # only a world with appearance options gets them (others' generators do not take them)
-    looks = (
-        {} if look.is_default else {"table_rgb": look.table_rgb, "light_scale": look.light_scale}
-    )
+    # a limit given is passed on; else the world's generator picks its own (per task: RoboDesk
+    # demonstrates open_drawer for up to 60 steps)
+    extra: dict[str, Any] = {} if args.demo_steps is None else {"demo_steps": args.demo_steps}
+    if not look.is_default:  # only a world with appearance options gets them
+        extra.update(table_rgb=look.table_rgb, light_scale=look.light_scale)
     with Progress() as bar:
         for t in tasks:
             job = bar.add_task(t, total=args.count)
@@ -100,13 +100,13 @@ def run(args: argparse.Namespace) -> int:
                 args.noise,
                 max_tries=args.max_tries,
                 on_instance=lambda j=job: bar.advance(j),
-                demo_steps=demo_steps,
-                **looks,
+                **extra,
             )
             path = tools.save(out, goals)
+            limit = getattr(goals, "demo_steps", args.demo_steps or tools.demo_steps)
             bar.console.print(
                 f"{t}: {len(goals)} instances ({failures} seeds failed, demo <= "
-                f"{demo_steps} steps, mean {goals.solve_steps.mean():.1f}; look "
+                f"{limit} steps, mean {goals.solve_steps.mean():.1f}; look "
                 f"{look.label}) -> {path}"
             )
     return 0
