@@ -137,3 +137,27 @@ def test_a_bad_appearance_entry_is_a_corrupt_file(goals, tmp_path):
     np.savez(path, **data)
     with pytest.raises(ValueError, match=r"corrupt goal file .*appearance must hold"):
         load_goals(tmp_path, "push_green")
+
+
+@pytest.mark.parametrize("task", ["open_slide"])
+def test_shipped_vp2_style_instances_come_from_their_demos(task):
+    """The VP²-style files record their demos (limit, action bound) and instance 0 is its demo:
+    same start and (on the file's own numerical stack) bitwise the same goal."""
+    from vlmpc.envs.robodesk_goals import demo_defaults, numerical_stack
+
+    g = load_goals(SHIPPED, task)
+    assert len(g) == 30
+    assert (g.demo_steps, g.demo_action_limit) == demo_defaults(task)
+    assert g.demo_action_limit > 1.0
+    assert np.all((g.solve_steps >= 0) & (g.solve_steps < g.demo_steps))
+    assert g.appearance == {"table_rgb": None, "light_scale": 1.0}
+    with RoboDeskEnv(task) as desk:
+        start, solved_at = demonstrate(
+            desk, int(g.seeds[0]), 0.1, g.demo_steps, action_limit=g.demo_action_limit
+        )
+        assert np.array_equal(start, g.start_states[0])  # no IK in a reset: equal everywhere
+        if json.loads(g.generated_with) == numerical_stack():
+            assert solved_at == g.solve_steps[0]
+            assert np.array_equal(desk.get_state(), g.goal_states[0])
+            desk.render_enabled = True
+            assert np.array_equal(desk.observe().image, g.goal_images[0])

@@ -161,3 +161,19 @@ def test_drawer_strokes_restart_when_the_pull_stalls():
     assert solver.phase == 0
     single = ScriptedSolver("open_drawer")
     assert len(single.waypoints({"drawer_handle": handle})) == 3
+
+
+@pytest.mark.slow
+@pytest.mark.parametrize(
+    ("task", "steps", "need"), [("open_slide", 15, 27), ("open_drawer", 60, 18)]
+)
+def test_vp2_style_demos_open_the_slide_and_the_drawer(task, steps, need):
+    """Goal generation's demos (`demonstrate`, noise 0.1, the task's action bound): the slide
+    within the VP² episode (measured 30/30), the drawer in strokes within 60 steps (measured
+    20/30; docs/results/vp2-instances)."""
+    from vlmpc.envs.robodesk_goals import demo_defaults, demonstrate
+
+    env = RoboDeskEnv(task)
+    limit = demo_defaults(task)[1]
+    solved = [demonstrate(env, s, 0.1, steps, action_limit=limit)[1] for s in range(30)]
+    assert sum(k >= 0 for k in solved) >= need, solved
