@@ -141,6 +141,8 @@ def drawer_waypoints(pos: dict[str, np.ndarray]) -> list[Waypoint]:
     front of the handle, wrist driven towards π, half-open fingers, then a slow pull at
     a_y = −0.2), opens 0 of 20 starts in 15 steps and 0 of 12 in 60: with this physics (mujoco
     4.0, upstream's position-only IK) most starts cannot even descend to the handle.
+    Longer demos open it in strokes (`drawer_stroke_waypoints`, ``strokes=True``): at |a| <= 3
+    and noise 0.1, 20 of 30 starts within 60 steps, 4 of 30 within 15.
     """
     h = pos["drawer_handle"]
     return [
