@@ -1,6 +1,6 @@
 """Distributed evaluation: a two-node local Ray cluster writes the episodes the process pool writes.
 
-Part of the fast suite (the README's test command, hence CI): ~40-60 s on 2 busy cores, most of
+Part of the fast suite (the README's test command, hence CI): 1-2 min on 2 busy cores, most of
 it Ray's start. Ray is in the ``[all]`` extra the README installs; ``.ci/run`` checks it imports,
 so the skip below only spares a user who installed without it.
 """
@@ -57,14 +57,18 @@ def test_two_node_ray_cluster_matches_process_pool(tmp_path: Path) -> None:
             cluster.add_node(num_cpus=1)
         cluster.wait_for_nodes()
         _eval(tmp_path / "ray", "--ray-address", cluster.address)
+        # "local" starts its own instance, not joining the cluster already on this machine
+        _eval(tmp_path / "local", "--ray-address", "local", "--workers", "2")
     finally:
         cluster.shutdown()
     _eval(tmp_path / "pool", "--workers", "2")
 
     ray_eps, pool_eps = _episodes(tmp_path / "ray"), _episodes(tmp_path / "pool")
-    assert len(ray_eps) == 4 and sorted(ray_eps) == sorted(pool_eps)
+    local_eps = _episodes(tmp_path / "local")
+    assert len(ray_eps) == 4 and sorted(ray_eps) == sorted(pool_eps) == sorted(local_eps)
     for name, episode in ray_eps.items():
         assert _comparable(episode) == _comparable(pool_eps[name]), name
+        assert _comparable(local_eps[name]) == _comparable(pool_eps[name]), name
     # These settings succeed, so equal files compare whole trajectories, not only failures.
     assert all(e["success"] for e in ray_eps.values())
     assert all(len(e["records"]) >= 5 for e in ray_eps.values())

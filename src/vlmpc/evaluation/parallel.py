@@ -67,7 +67,9 @@ def _run_ray(
     started = not ray.is_initialized()
     if started:
         if config.ray_address == "local":
-            ray.init(num_cpus=config.workers)
+            # address="local": a new instance even when another Ray cluster runs on this
+            # machine (a bare init would join that one, and refuses num_cpus there)
+            ray.init(address="local", num_cpus=config.workers)
         else:
             ray.init(address=config.ray_address)
     try:
