@@ -270,9 +270,6 @@ def write_report(run_dir: Path | str, out: Path | str | None = None) -> dict[str
     tasks, methods, cells = _ablation(rows)
     lines = _header(run_dir, meta, episodes, scan.corrupt_note())
     lines += ["", "## Success per method and task", "", *_main_table(rows), ""]
-    by_look = look_rows(episodes, config.get("methods", ()), config.get("tasks", ()))
-    if len({label for label, _ in by_look}) > 1:
-        lines += ["## Success per look", "", *_look_table(by_look), ""]
     lines += [
         "Time and planned steps to success average over the successful episodes only; "
         "VLM latency is the wall time of the VLM questions (with a cache: hits included)."
@@ -284,6 +281,11 @@ def write_report(run_dir: Path | str, out: Path | str | None = None) -> dict[str
             else ""
         ),
         "",
+    ]
+    by_look = look_rows(episodes, config.get("methods", ()), config.get("tasks", ()))
+    if len({label for label, _ in by_look}) > 1:
+        lines += ["## Success per look", "", *_look_table(by_look), ""]
+    lines += [
         "## Ablation (as the paper's Table III): success % / mean time to success (s)",
         "",
         "| method | " + " | ".join(tasks) + " |",
