@@ -25,7 +25,10 @@ def test_bench_planner_reports_every_stage_for_both_presets(
         stages = [r[s] for s in ("vlm", "sampling", "prediction", "tracking", "cost")]
         assert all(s >= 0 for s in stages) and r["prediction"] > 0
         assert r["total"] == pytest.approx(sum(stages))
-    assert "prediction" in capsys.readouterr().out
+        assert r["vlm_name"] == data["results"][0]["vlm_name"] != ""
+    printed = capsys.readouterr().out
+    assert "prediction" in printed
+    assert "object object" not in printed  # the VLM's name, not argparse's sentinel
 
 
 def test_bench_planner_rejects_zero_steps() -> None:

@@ -71,7 +71,7 @@ def bench_preset(args: argparse.Namespace, preset: str) -> dict[str, Any]:
         "num_samples": d["num_samples"],
         "horizon": d["horizon"],
         "predictor": d["predictor_kind"],
-        "vlm": d["vlm"],
+        "vlm_name": d["vlm"],  # "vlm" is the φ stage's time below
         "steps": args.steps,
         **{s: float(v) for s, v in zip(STAGES, mean, strict=True)},
         "total": float(mean.sum()),
@@ -95,7 +95,8 @@ def run(args: argparse.Namespace) -> int:
     results = [bench_preset(args, p) for p in presets]
     title = (
         f"Planner latency per step, s (mean of {args.steps}; {args.env} {args.task}, "
-        f"{args.method}, VLM {args.vlm}, {results[0]['predictor']}, {args.threads} threads, "
+        f"{args.method}, VLM {results[0]['vlm_name']}, {results[0]['predictor']}, "
+        f"{args.threads} threads, "
         f"{platform.node()})"
     )
     table = Table(title=title)
