@@ -55,3 +55,18 @@ def test_robot_errors_are_one_line(
         assert main(argv) == 2
         err = capsys.readouterr().err.strip()
         assert message in err and len(err.splitlines()) == 1, err
+
+
+def test_a_goal_image_of_another_size_is_resized_and_recorded(
+    fake_rtde: FakeRTDE, video_file: Path, tmp_path: Path
+) -> None:
+    import imageio.v3 as iio
+    import numpy as np
+
+    goal = tmp_path / "goal.png"
+    iio.imwrite(goal, np.full((48, 80, 3), 128, np.uint8))  # a non-square photo
+    args = _run(tmp_path, video_file, "--goal-image", str(goal), "--dry-run")
+    assert main(args) == 0
+    record = json.loads((tmp_path / "out" / "episode.json").read_text())
+    assert record["goal_resized_from"] == [48, 80]
+    assert record["goal_resized_to"] == [64, 64]

@@ -90,7 +90,7 @@ def _robot_episode(args: argparse.Namespace, figures: bool) -> Any:
         overrides["env"] = ROBOTS[args.robot].twin
     config = episode_config(args, **overrides)
     size = config.world.image_size
-    goal = read_goal_image(args.goal_image, size) if args.goal_image else None
+    goal, note = read_goal_image(args.goal_image, size) if args.goal_image else (None, {})
     robot = make_robot(
         args.robot,
         args.robot_host,
@@ -99,7 +99,7 @@ def _robot_episode(args: argparse.Namespace, figures: bool) -> Any:
         image_size=(size, size),
         echo=print if args.dry_run else None,
     )
-    return build_robot_episode(config, robot, goal, keep_videos=figures)
+    return build_robot_episode(config, robot, goal, keep_videos=figures, goal_note=note)
 
 
 def run(args: argparse.Namespace) -> int:

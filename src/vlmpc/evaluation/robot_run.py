@@ -11,6 +11,7 @@ or ``--goal-image FILE`` (a goal image taken by the same camera).
 
 from __future__ import annotations
 
+import logging
 from typing import Any
 
 import numpy as np
@@ -23,9 +24,16 @@ from vlmpc.types import Task
 
 __all__ = ["build_robot_episode", "read_goal_image"]
 
+log = logging.getLogger(__name__)
 
-def read_goal_image(path: str, size: int) -> np.ndarray:
-    """The goal image in ``path`` as uint8 (size, size, 3); errors name ``--goal-image``."""
+
+def read_goal_image(path: str, size: int) -> tuple[np.ndarray, dict[str, Any]]:
+    """The goal image in ``path`` as uint8 (size, size, 3), and what was done to it.
+
+    The note is ``{"goal_resized_from": [h, w], "goal_resized_to": [size, size]}`` (logged in one
+    line) when the file has another size — a non-square photo is squeezed, which the user
+    should know — else empty. Errors name ``--goal-image``.
+    """
     import imageio.v3 as iio
     from PIL import Image
 
@@ -36,13 +44,21 @@ def read_goal_image(path: str, size: int) -> np.ndarray:
     if image.ndim == 2:
         image = np.repeat(image[..., None], 3, axis=2)
     image = image[..., :3].astype(np.uint8)
+    note: dict[str, Any] = {}
     if image.shape[:2] != (size, size):
-        image = np.asarray(Image.fromarray(image).resize((size, size), Image.Resampling.LANCZOS))
-    return image
+        h, w = (int(x) for x in image.shape[:2])
+        log.warning("--goal-image %s is %dx%d: resized to %dx%d", path, h, w, size, size)
+        note = {"goal_resized_from": [h, w], "goal_resized_to": [size, size]}
+        image = np.array(Image.fromarray(image).resize((size, size), Image.Resampling.LANCZOS))
+    return image, note
 
 
 def build_robot_episode(
-    config: EpisodeConfig, robot: Any, goal_image: np.ndarray | None, keep_videos: bool = False
+    config: EpisodeConfig,
+    robot: Any,
+    goal_image: np.ndarray | None,
+    keep_videos: bool = False,
+    goal_note: dict[str, Any] | None = None,
 ) -> Episode:
     """The episode objects for ``robot`` (a `vlmpc.robots.Robot`, usually a `SafeRobot`).
 
@@ -50,6 +66,7 @@ def build_robot_episode(
         config: the episode's options; its ``env`` names the robot's simulated twin.
         robot: the robot, not yet connected.
         goal_image: uint8 (H, W, 3) at the world's image size, or None for a language task.
+        goal_note: what `read_goal_image` did to the goal image, recorded in the description.
         keep_videos: keep rollouts for the per-step figures.
     """
     from vlmpc.robots.env import RobotEnv
@@ -92,6 +109,7 @@ def build_robot_episode(
     env = RobotEnv(robot, name)
     description = _describe(config, spec, pconf, False)
     description.update({"robot": getattr(robot, "name", type(robot).__name__)})
+    description.update(goal_note or {})
     no_state: Any = None  # a robot has no state to reset to
     return Episode(
         config, RecordingEnv(env), planner, vlm, recorder, task, goal_image, no_state, description
