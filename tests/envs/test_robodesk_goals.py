@@ -139,7 +139,7 @@ def test_a_bad_appearance_entry_is_a_corrupt_file(goals, tmp_path):
         load_goals(tmp_path, "push_green")
 
 
-@pytest.mark.parametrize("task", ["open_slide"])
+@pytest.mark.parametrize("task", ["open_slide", "open_drawer"])
 def test_shipped_vp2_style_instances_come_from_their_demos(task):
     """The VP²-style files record their demos (limit, action bound) and instance 0 is its demo:
     same start and (on the file's own numerical stack) bitwise the same goal."""
