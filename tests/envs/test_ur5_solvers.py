@@ -47,6 +47,20 @@ def test_the_solver_publishes_waypoint_grip_and_subgoal():
     env.close()
 
 
+def test_the_lamp_task_boxes_the_switch_as_its_sub_goal():
+    """The lamp's box spans lamp and switch; the sub-goal the tool must reach is the switch."""
+    env = UR5TableEnv("turn_on_lamp")
+    obs = env.reset(seed=0)
+    priv = obs.privileged
+    assert priv["subgoal_object"] == "switch" and priv["subgoal_fixed"]
+    boxes = priv["boxes"]
+    switch, lamp = boxes["switch"], boxes["lamp"]
+    assert switch.width * switch.height < lamp.width * lamp.height  # the switch alone
+    assert lamp.x1 <= switch.x1 and switch.x2 <= lamp.x2  # inside the lamp's subtree box
+    assert switch.center != lamp.center
+    env.close()
+
+
 @pytest.mark.parametrize("task", ["turn_on_lamp", "grasp_towel", "put_banana"])
 def test_the_oracle_guide_drives_the_world(task):
     """Sign answers of the privileged oracle, a full unit a step, solve the task."""

@@ -83,7 +83,7 @@ class Plan:
         next: (3,) tool target, world metres.
         grip: 0 open, 1 closed.
         entity: the sub-goal entity (boxed as s_t).
-        fixed: the entity is a place (bowl, water patch, lamp).
+        fixed: the entity is a place (bowl, water patch, the lamp's switch).
         label: the phase, for logs.
         final: the task's last stage (everything after the grasp, or a single-stage task):
             the stage the goal image shows.
@@ -164,10 +164,10 @@ def plan(task: str, env: UR5TableEnv) -> Plan:
     if task == "turn_on_lamp":
         s = pos["switch"]
         if env.lamp_on:
-            return Plan(_at(s, 0.16), 1, "lamp", True, "rise from the switch")
+            return Plan(_at(s, 0.16), 1, "switch", True, "rise from the switch")
         if _off(ee, s) > XY_TOL:
-            return Plan(_at(s, PRESS_HOVER), 1, "lamp", True, "above the switch")
-        return Plan(_at(s, PRESS_Z), 1, "lamp", True, "press the switch")
+            return Plan(_at(s, PRESS_HOVER), 1, "switch", True, "above the switch")
+        return Plan(_at(s, PRESS_Z), 1, "switch", True, "press the switch")
     if task == "wipe_water":
         return _wipe_plan(env, pos, ee, held)
     raise ValueError(f"unknown ur5_table task {task!r}")

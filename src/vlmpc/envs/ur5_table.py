@@ -139,6 +139,8 @@ class UR5TableEnv:
             if o != "water"
         }
         self._entities = geoms_by_entity(m, self.objects)
+        if "lamp" in self.objects:  # the switch is the lamp task's sub-goal: a box of its own
+            self._entities["switch"] = geoms_by_entity(m, ("switch",))["switch"]
         self._towel_geoms = np.array(
             [g for g in range(m.ngeom) if (m.geom(g).name or "").startswith("towel")], dtype=int
         )

@@ -8,13 +8,14 @@
   patch centre), "switch" and "bulb" (lamp), "end_effector" (the tcp), "tool_target" (the
   commanded tcp) and the scripted solver's "subgoal_next";
 - "subgoal_object" (the entity boxed as s_t), "subgoal_grip" (0 open, 1 closed),
-  "subgoal_fixed" (the sub-goal entity is a place: bowl, water, lamp), "subgoal_final" (the
+  "subgoal_fixed" (the sub-goal entity is a place: bowl, water, switch), "subgoal_final" (the
   task's last stage, after the grasp: φ_D of the oracle weighs the goal image only then),
   "subgoal_label";
 - "interference": ("bottle",) in wipe_water, else ();
 - "attached" (the held object or None), "grip_open", "lamp_on", "wiped_fraction", "unstable";
 - "boxes": segmentation boxes (visible pixels: an entity hidden entirely is missing) of
-  "end_effector" (hand and fingers) and each object;
+  "end_effector" (hand and fingers), each object, and the lamp's "switch" (the lamp's box spans
+  lamp and switch; its centre is ≈ 5 cm from the switch);
 - "success".
 """
 
