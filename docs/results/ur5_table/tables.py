@@ -78,44 +78,89 @@ def paper(p: tuple[float, float | None]) -> str:
     return f"{p[0]:.1f} %, {p[1]:.0f} s" if p[1] is not None else f"{p[0]:.1f} %, –"
 
 
+def pick(eps: list[dict], task: str, method: str = "vlmpc", inst: set[int] | None = None) -> list:
+    return [
+        e
+        for e in eps
+        if e["task"] == task and e["method"] == method and (inst is None or e["instance"] in inst)
+    ]
+
+
+def instances(eps: list[dict]) -> str:
+    seen = sorted({e["instance"] for e in eps})
+    if not seen:
+        return "none"
+    return f"{seen[0]}–{seen[-1]}" if seen == list(range(seen[0], seen[-1] + 1)) else str(seen)
+
+
 def main() -> None:
     runs = {r.name: episodes(r.name) for r in sorted(HERE.iterdir()) if (r / "episodes").is_dir()}
     print("Each cell: successes / trials, mean wall time and planned steps to success over the")
     print("successes (ours); success rate and mean time (paper, real UR5, 30 trials).\n")
-    for goal in ("image", "language"):
-        eps = runs.get(f"t2-{goal}", [])
-        print(f"### Table II, goal {goal}: VLMPC (privileged oracle, simulation) vs paper\n")
-        print("| task | ours | paper |")
-        print("|---|---|---|")
-        for t in TASKS:
-            mine = [e for e in eps if e["task"] == t and e["method"] == "vlmpc"]
-            print(f"| {t} | {cell(mine)} | {paper(PAPER_II[goal][t])} |")
-        print()
+    new, old = runs.get("t2-image-v2", []), runs.get("t2-image", [])
+    print("### Table II, goal image: VLMPC (privileged oracle, simulation) vs paper\n")
+    print(
+        f"Stage-aware φ_D: instances {instances(new)}; φ_D = 0.5 throughout (first run): "
+        f"instances {instances(old)}.\n"
+    )
+    print(
+        "| task | ours, stage-aware φ_D | ours, φ_D = 0.5 | same instances, stage-aware | paper |"
+    )
+    print("|---|---|---|---|---|")
+    for t in TASKS:
+        o = pick(old, t)
+        same = pick(new, t, inst={e["instance"] for e in o})
+        print(
+            f"| {t} | {cell(pick(new, t))} | {cell(o)} | {cell(same)} "
+            f"| {paper(PAPER_II['image'][t])} |"
+        )
+    print()
+    lang, lamp = runs.get("t2-language-v2", []), runs.get("t2-language-lamp-v3", [])
+    print("### Table II, language instruction: VLMPC (privileged oracle, simulation) vs paper\n")
+    print(
+        f"Instances {instances(lang)}; turn_on_lamp also with the switch as its sub-goal "
+        f"(`t2-language-lamp-v3`, instances {instances(lamp)}). No goal image: w_D = 0.\n"
+    )
+    print("| task | ours | ours, the switch as the lamp's sub-goal | paper |")
+    print("|---|---|---|---|")
+    for t in TASKS:
+        fixed = cell(pick(lamp, t)) if t == "turn_on_lamp" else "–"
+        print(f"| {t} | {cell(pick(lang, t))} | {fixed} | {paper(PAPER_II['language'][t])} |")
+    print()
+    guide = runs.get("oracle-only", [])
+    print(
+        "### The oracle's direction alone (N = 1, T = 1, σ = 0, w_VLM = 1, w_sub = 0), goal image\n"
+    )
+    print(f"Instances {instances(guide)} (tablecloths change at 10 and 20).\n")
+    print("| task | guide alone | VLMPC, stage-aware φ_D, same instances |")
+    print("|---|---|---|")
+    for t in TASKS:
+        g = pick(guide, t)
+        print(f"| {t} | {cell(g)} | {cell(pick(new, t, inst={e['instance'] for e in g}))} |")
+    print()
+    print("### Simulator-predictor upper bound, goal image (privileged oracle, simulation)\n")
+    sim_old = runs.get("sim-image-rest", []) + runs.get("sim-image", [])
+    sim_new = runs.get("sim-stage", []) + runs.get("sim-image", [])  # the lamp is single-stage
+    print(
+        "| task | φ_D = 0.5 throughout | stage-aware φ_D | DMVFN-Act, stage-aware, same instances |"
+    )
+    print("|---|---|---|---|")
+    for t in TASKS:
+        sn = pick(sim_new, t)
+        same = pick(new, t, inst={e["instance"] for e in sn})
+        print(f"| {t} | {cell(pick(sim_old, t))} | {cell(sn)} | {cell(same)} |")
+    print()
     print("### Table III, goal image (privileged oracle, simulation) vs paper\n")
     abl = [e for name, eps in runs.items() if name.startswith("t3-") for e in eps]
-    ref = runs.get("t2-image", [])
     print("| method | " + " | ".join(TASKS) + " |")
     print("|---|" + "---|" * len(TASKS))
     for m in ("vlmpc-rs", "vlmpc-pd", "vlmpc-vs", "vp2-mppi", "vlmpc"):
-        src = ref if m == "vlmpc" else abl
         row = []
         for t in TASKS:
-            mine = [e for e in src if e["task"] == t and e["method"] == m]
-            if m == "vlmpc":  # the ablations' trials: instance 0 only
-                mine = [e for e in mine if e["instance"] == 0]
+            mine = pick(new, t, inst={0}) if m == "vlmpc" else pick(abl, t, m)
             p = PAPER_III.get(m, {}).get(t)
             row.append(cell(mine) + (f" (paper {paper(p)})" if p else ""))
         print(f"| {m} | " + " | ".join(row) + " |")
-    print()
-    sim = [e for name, eps in runs.items() if name.startswith("sim-") for e in eps]
-    print("### Simulator-predictor upper bound, goal image (privileged oracle, simulation)\n")
-    print("| task | VLMPC + simulator predictor | VLMPC + DMVFN-Act, same instances |")
-    print("|---|---|---|")
-    for t in TASKS:
-        mine = [e for e in sim if e["task"] == t]
-        inst = {e["instance"] for e in mine}
-        same = [e for e in ref if e["task"] == t and e["instance"] in inst]
-        print(f"| {t} | {cell(mine)} | {cell(same) if mine else '–'} |")
 
 
 if __name__ == "__main__":
