@@ -18,6 +18,8 @@ from vlmpc.config import CostConfig, PlannerConfig, SamplingConfig, TrackerConfi
         (lambda: TrackerConfig(search_radius=0), "search_radius"),
         (lambda: TrackerConfig(min_confidence=2.0), "min_confidence"),
         (lambda: CostConfig(repulsion_radius=1.5), "repulsion_radius"),
+        (lambda: CostConfig(guide_weight=float("nan")), "guide_weight"),
+        (lambda: CostConfig(lost_penalty=-0.1), "lost_penalty"),
         (lambda: PlannerConfig(method="cem"), "method"),  # type: ignore[arg-type]
         (lambda: PlannerConfig(mppi_gamma=0.0), "mppi_gamma"),
     ],

@@ -123,3 +123,17 @@ def test_combine_discards_non_finite_costs_and_reports_terms() -> None:
     np.testing.assert_allclose(out.knowledge, [1.0, 2.1, 3.0])
     only_pixel = cost.combine(np.array([1.0, 2.0, 3.0]), None, 1.0, np.ones(3, bool))
     assert np.isnan(only_pixel.knowledge).all() and np.isnan(only_pixel.repulsion).all()
+
+
+def test_guide_prior_is_added_only_with_a_positive_weight_and_a_used_cost() -> None:
+    valid = np.array([True, True, True, False])
+    pixel = np.array([1.0, 2.0, 3.0, np.nan])
+    guide = np.array([4.0, 0.0, 2.0, 1.0])
+    off = HierarchicalCost().combine(pixel, None, 1.0, valid, guide)
+    assert off.guide is None
+    np.testing.assert_allclose(off.total[:3], [0.0, 0.5, 1.0])
+    on = HierarchicalCost(CostConfig(guide_weight=2.0)).combine(pixel, None, 1.0, valid, guide)
+    np.testing.assert_allclose(on.total[:3], [0.0 + 2.0, 0.5 + 0.0, 1.0 + 1.0])
+    assert on.total[3] == np.inf and on.guide is guide
+    nothing = HierarchicalCost(CostConfig(guide_weight=2.0)).combine(None, None, 0.5, valid, guide)
+    assert nothing.guide is None

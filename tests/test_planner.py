@@ -311,3 +311,21 @@ def test_toy_world_planner_reaches_the_goal() -> None:
             env, planner, task, None, 16, rng=np.random.default_rng(seed), state=state
         )
         assert result.success and result.stop_reason == "success" and result.steps <= 16
+
+
+def test_guide_prior_adds_the_normalised_distance_from_mu_t() -> None:
+    """λ > 0: C = eq. 15 + λ·D̂, D = mean_τ Σ_a ((S − μ_t)/σ)²; a large λ picks the sample
+    nearest μ_t, λ = 0 reproduces eq. 15 exactly (the same samples, the same choice)."""
+    _, obs, _, plain, task = _setup()
+    base, _ = _plan(plain, obs, task)
+    assert "guide" not in base.cost_terms
+    for weight in (0.7, 10.0):
+        cost = replace(PlannerConfig().cost, guide_weight=weight)
+        _, _, _, guided, _ = _setup(cost=cost)
+        res, _ = _plan(guided, obs, task)
+        np.testing.assert_array_equal(res.samples, base.samples)
+        dist = (((res.samples - res.mu) / 0.4) ** 2).sum(axis=2).mean(axis=1)
+        np.testing.assert_allclose(res.cost_terms["guide"], dist)
+        norm = lambda c: (c - c.min()) / (c.max() - c.min())  # noqa: E731
+        np.testing.assert_allclose(res.total_cost, base.total_cost + weight * norm(dist))
+    assert res.chosen == int(np.argmin(dist)) != base.chosen

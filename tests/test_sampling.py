@@ -10,6 +10,7 @@ from vlmpc.sampling import (
     GaussianSampler,
     binarise_gripper,
     combine_means,
+    guide_distance,
     mean_pool_remaining,
     sample_sequences,
     vlm_mean,
@@ -144,3 +145,14 @@ def test_sample_sequences_rejects_bad_shapes() -> None:
         sample_sequences(np.zeros(3), np.ones(2), 2, 2, WIDE, rng)
     with pytest.raises(ValueError, match="sigma"):
         sample_sequences(np.zeros(2), -np.ones(2), 2, 2, WIDE, rng)
+
+
+def test_guide_distance_in_units_of_sigma_on_the_given_axes() -> None:
+    samples = np.array([[[1.0, 0.0, 5.0], [0.0, 2.0, 5.0]], [[0.5, 0.5, -5.0], [0.5, 0.5, 5.0]]])
+    mu = np.array([0.0, 0.0, 0.0])
+    sigma = np.array([0.5, 1.0, 0.1])
+    # axes 0, 1: sample 0 -> ((2² + 0) + (0 + 2²)) / 2 = 4; sample 1 -> (1 + 0.25) each step
+    np.testing.assert_allclose(guide_distance(samples, mu, sigma, (0, 1)), [4.0, 1.25])
+    np.testing.assert_allclose(guide_distance(samples, mu, np.array([0.0, 0.0, 1.0]), (0, 1)), 0)
+    with pytest.raises(ValueError, match="samples must be"):
+        guide_distance(samples[0], mu, sigma, (0,))

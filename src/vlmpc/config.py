@@ -221,38 +221,29 @@ class CostConfig:
             ||c(e) − c(s)|| (1 = eq. 12's plain 2-D distance). A camera looking down at a desk
             maps both height and depth onto the image's vertical axis, so the 2-D distance to
             an object beside the hand is lowered by lifting the hand over it (issue 19).
+        guide_weight: λ of the guide prior (ours; 0 = the paper's eq. 15): C += λ·D̂, D = a
+            sample's squared distance from μ_t in units of σ on the motion axes, normalised as
+            the sub-costs, so that costs blind to an axis (2-D boxes: depth) cannot outvote φ_s.
     """
 
     repulsion_radius: float = 0.15
     repulsion_weight: float = 1.0
     lost_penalty: float = 0.1
     attraction_vertical_weight: float = 1.0
+    guide_weight: float = 0.0
 
     def __post_init__(self) -> None:
-        _check(
-            0.0 <= self.repulsion_radius <= 1.0,
-            "CostConfig.repulsion_radius (ρ)",
-            "in [0, 1] (fraction of the frame diagonal)",
-            self.repulsion_radius,
+        bounds = (
+            ("repulsion_radius", "ρ", 1.0, " (fraction of the frame diagonal)"),
+            ("repulsion_weight", "w_I", 10.0, ""),
+            ("lost_penalty", "", 10.0, ""),
+            ("attraction_vertical_weight", "", 1.0, ""),
+            ("guide_weight", "λ", 10.0, ""),
         )
-        _check(
-            0.0 <= self.repulsion_weight <= 10.0,
-            "CostConfig.repulsion_weight (w_I)",
-            "in [0, 10]",
-            self.repulsion_weight,
-        )
-        _check(
-            0.0 <= self.lost_penalty <= 10.0,
-            "CostConfig.lost_penalty",
-            "in [0, 10]",
-            self.lost_penalty,
-        )
-        _check(
-            0.0 <= self.attraction_vertical_weight <= 1.0,
-            "CostConfig.attraction_vertical_weight",
-            "in [0, 1]",
-            self.attraction_vertical_weight,
-        )
+        for name, symbol, high, unit in bounds:
+            value = getattr(self, name)
+            label = f"CostConfig.{name}" + (f" ({symbol})" if symbol else "")
+            _check(0.0 <= value <= high, label, f"in [0, {high:g}]{unit}", value)
 
 
 @dataclass(frozen=True)

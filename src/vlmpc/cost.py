@@ -15,6 +15,9 @@
 - ``mix_costs`` (eq. 15): C = w_D·Ĉ_P + (1 − w_D)·Ĉ_VLM, where Ĉ is min-max normalised over the
   valid samples into [0, 1], so that the two sub-costs have the same scale and w_D = 0.5 means
   an even mix. Invalid samples (non-finite prediction or cost) get C = inf and are never chosen.
+- the guide prior (ours, off by default): C += λ·D̂, D = a sample's squared distance from μ_t in
+  units of σ (``CostConfig.guide_weight``), so that cost differences an axis cannot produce
+  (depth, for 2-D boxes) do not outvote φ_s's direction on it.
 """
 
 from __future__ import annotations
@@ -162,8 +165,9 @@ class CostBreakdown:
 
     Attributes:
         pixel: C_P (eq. 8). knowledge: C_VLM (eq. 12). attraction / repulsion / lost: the
-        terms of C_VLM. total: C (eq. 15), inf for invalid samples. valid: (N,) bool.
-        w_pixel: w_D used.
+        terms of C_VLM. total: C (eq. 15, plus λ·D̂ with the guide prior), inf for invalid
+        samples. valid: (N,) bool. w_pixel: w_D used. guide: D, the samples' distance from μ_t
+        (None when λ = 0).
     """
 
     pixel: np.ndarray
@@ -174,6 +178,7 @@ class CostBreakdown:
     total: np.ndarray
     valid: np.ndarray
     w_pixel: float
+    guide: np.ndarray | None = None
 
 
 class HierarchicalCost:
@@ -197,9 +202,11 @@ class HierarchicalCost:
         terms: KnowledgeTerms | None,
         w_pixel: float,
         valid: np.ndarray,
+        guide: np.ndarray | None = None,
     ) -> CostBreakdown:
         """Eq. 15. ``valid`` (N,) marks finite predictions; samples whose used sub-costs are not
-        finite are invalidated too. Returns the breakdown (NaN for terms not computed)."""
+        finite are invalidated too. ``guide`` (N,): D for the guide prior, added as λ·D̂ when
+        λ > 0 and a sub-cost is used. Returns the breakdown (NaN for terms not computed)."""
         n = valid.shape[0]
         nan = np.full(n, np.nan)
         valid = valid.copy()
@@ -208,6 +215,11 @@ class HierarchicalCost:
             if cost is not None and weight > 0:
                 valid &= np.isfinite(cost)
         total = mix_costs(pixel, knowledge, w_pixel, valid)
+        weight = self.config.guide_weight
+        used = guide is not None and weight > 0 and (pixel is not None or knowledge is not None)
+        if used:
+            assert guide is not None
+            total = np.where(valid, total + weight * minmax_normalise(guide, valid), np.inf)
         return CostBreakdown(
             pixel=pixel if pixel is not None else nan,
             knowledge=knowledge if knowledge is not None else nan.copy(),
@@ -217,4 +229,5 @@ class HierarchicalCost:
             total=total,
             valid=valid,
             w_pixel=w_pixel,
+            guide=guide if used else None,
         )

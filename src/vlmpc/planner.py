@@ -1,7 +1,8 @@
 """One step of VLMPC (Algorithm 1) from injected parts, its ablations, and the VP² baseline.
 
 ``VLMPCPlanner.plan`` reads like Algorithm 1: φ_s → μ_VLM (eq. 2) → μ_t (eq. 3) → S_t → V_t
-(eqs. 5–7) → φ_D → φ_C + tracking (eq. 11) → C_P (eq. 8), C_VLM (eq. 12) → C (eq. 15) → n* →
+(eqs. 5–7) → φ_D → φ_C + tracking (eq. 11) → C_P (eq. 8), C_VLM (eq. 12) → C (eq. 15; with
+``CostConfig.guide_weight`` λ > 0 plus λ·D̂, the samples' distance from μ_t) → n* →
 execute S_t[n*, 0], μ_sub ← mean of S_t[n*, 1:] (the BEST sequence). It is pure: it receives the
 observation, the previous frame, the two executed actions, the task, μ_sub and a generator, and
 returns a ``PlanResult`` and the next μ_sub; it builds nothing and does no I/O.
@@ -233,7 +234,10 @@ class VLMPCPlanner:
         else:
             if terms is None:
                 w_pixel = 1.0
-            breakdown = self.cost.combine(pixel, terms, w_pixel, valid)
+            guide = None
+            if self.cost.config.guide_weight > 0:
+                guide = self.sampler.distance_from_mean(samples, mu)
+            breakdown = self.cost.combine(pixel, terms, w_pixel, valid, guide)
             total = breakdown.total
         clock.stop("cost")
         report_invalid(breakdown.valid, notes)
@@ -263,6 +267,7 @@ class VLMPCPlanner:
                 "attraction": breakdown.attraction,
                 "repulsion": breakdown.repulsion,
                 "lost": breakdown.lost,
+                **({"guide": breakdown.guide} if breakdown.guide is not None else {}),
                 **({"track_confidence": tracked.confidence} if tracked is not None else {}),
             },
             fallbacks=fallbacks,

@@ -23,6 +23,7 @@ __all__ = [
     "GaussianSampler",
     "binarise_gripper",
     "combine_means",
+    "guide_distance",
     "mean_pool_remaining",
     "sample_sequences",
     "vlm_mean",
@@ -91,6 +92,25 @@ def mean_pool_remaining(best_sequence: np.ndarray) -> np.ndarray:
     if seq.shape[0] == 1:
         return seq[0].copy()
     return seq[1:].mean(axis=0)
+
+
+def guide_distance(
+    samples: np.ndarray, mu: np.ndarray, sigma: np.ndarray, axes: tuple[int, ...]
+) -> np.ndarray:
+    """D^n = mean_τ Σ_{a in axes} ((S[n, τ, a] − μ_a) / σ_a)², (N,); axes with σ = 0 skipped.
+
+    Args:
+        samples: S_t, (N, T, A). mu: μ_t, (A,). sigma: σ per axis, (A,).
+        axes: the axes measured (the motion axes: the gripper is binarised, not Gaussian).
+    """
+    samples = np.asarray(samples, dtype=np.float64)
+    if samples.ndim != 3 or samples.shape[2] != np.shape(mu)[0]:
+        raise ValueError(f"samples must be (N, T, {np.shape(mu)[0]}), got {samples.shape}")
+    used = [a for a in axes if sigma[a] > 0]
+    if not used:
+        return np.zeros(samples.shape[0])
+    z = (samples[:, :, used] - np.asarray(mu)[used]) / np.asarray(sigma)[used]
+    return (z**2).sum(axis=2).mean(axis=1)
 
 
 def binarise_gripper(actions: np.ndarray, action_space: ActionSpace) -> np.ndarray:
@@ -180,6 +200,11 @@ class GaussianSampler:
         return sample_sequences(
             mu, self.sigma, c.num_samples, c.horizon, self.action_space, rng, c.ar_beta, binarise
         )
+
+    def distance_from_mean(self, samples: np.ndarray, mu: np.ndarray) -> np.ndarray:
+        """The guide prior's D (N,) over the translation and rotation axes (`guide_distance`)."""
+        axes = (*self.action_space.translation, *self.action_space.rotation)
+        return guide_distance(samples, mu, self.sigma, axes)
 
     def initial_mu_sub(self) -> np.ndarray:
         """μ_sub before the first step, (A,): zero, the gripper at the open/closed midpoint."""
