@@ -38,3 +38,10 @@ def test_presets() -> None:
     assert paper.with_method("vlmpc-pd").method == "vlmpc-pd"
     with pytest.raises(ValueError, match="preset name"):
         preset("fast")
+
+
+def test_the_guide_prior_is_on_only_where_it_was_measured() -> None:
+    """The UR5 world's preset trusts φ_s on the axes its 2-D boxes cannot see (λ = 1, measured
+    in docs/results/ur5_table/tables.md); the shared presets keep the paper's eq. 15."""
+    assert preset("ur5").cost.guide_weight == 1.0
+    assert all(preset(name).cost.guide_weight == 0.0 for name in ("paper", "cpu", "vp2"))

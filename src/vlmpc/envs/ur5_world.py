@@ -15,7 +15,7 @@ from typing import Any
 
 import numpy as np
 
-from vlmpc.config import PlannerConfig, SamplingConfig
+from vlmpc.config import CostConfig, PlannerConfig, SamplingConfig
 from vlmpc.envs.ur5_solvers import ORACLE_GUIDES
 from vlmpc.envs.ur5_tasks import TASKS, TEMPLATES, check_task, task_for_instruction
 from vlmpc.robots.tool_space import TOOL_SPACE
@@ -42,8 +42,13 @@ WORKSPACE_HIGH = np.array([0.80, 0.35, 0.30])
 # says "close" and μ_sub still says "open" the samples reopen the jaws right after a grasp: with
 # the oracle and the simulator predictor, put_banana instance 0 failed within 60 steps at σ = 0.5
 # (the jaws opened again one step after closing on the banana) and succeeded after 52 at 0.1.
+# Guide prior λ = 1 (`CostConfig.guide_weight`): the camera looks along world x, so the 2-D box
+# distance cannot see depth and pulled a held banana 4-14 cm off the bowl along x; language goals,
+# instances 0-4 of put_banana and grasp_towel, oracle, DMVFN-Act: λ = 0 3/10, 0.5 7/10, 1 10/10
+# (docs/results/ur5_table/tables.md).
 PRESET = PlannerConfig(
-    sampling=SamplingConfig(num_samples=40, horizon=4, sigma=(0.5, 0.5, 0.5, 0.1), ar_beta=0.5)
+    sampling=SamplingConfig(num_samples=40, horizon=4, sigma=(0.5, 0.5, 0.5, 0.1), ar_beta=0.5),
+    cost=CostConfig(guide_weight=1.0),
 )
 
 # Camera in front of the platform facing the robot (paper Fig. 7): world +y is image right.
