@@ -97,46 +97,71 @@ def main() -> None:
     runs = {r.name: episodes(r.name) for r in sorted(HERE.iterdir()) if (r / "episodes").is_dir()}
     print("Each cell: successes / trials, mean wall time and planned steps to success over the")
     print("successes (ours); success rate and mean time (paper, real UR5, 30 trials).\n")
-    new, old = runs.get("t2-image-v2", []), runs.get("t2-image", [])
+    v3, new, old = (runs.get(k, []) for k in ("t2-image-v3", "t2-image-v2", "t2-image"))
     print("### Table II, goal image: VLMPC (privileged oracle, simulation) vs paper\n")
     print(
-        f"Stage-aware φ_D: instances {instances(new)}; φ_D = 0.5 throughout (first run): "
+        f"Guide prior λ = 1 (the ur5 preset now): instances {instances(v3)}; λ = 0 with the "
+        f"stage-aware φ_D: instances {instances(new)}; φ_D = 0.5 throughout (first run): "
         f"instances {instances(old)}.\n"
     )
     print(
-        "| task | ours, stage-aware φ_D | ours, φ_D = 0.5 | same instances, stage-aware | paper |"
+        "| task | ours, λ = 1 | ours, λ = 0 | λ = 0, instances of the λ = 1 run "
+        "| ours, φ_D = 0.5 | paper |"
     )
-    print("|---|---|---|---|---|")
+    print("|---|---|---|---|---|---|")
     for t in TASKS:
-        o = pick(old, t)
-        same = pick(new, t, inst={e["instance"] for e in o})
+        a = pick(v3, t)
+        same = pick(new, t, inst={e["instance"] for e in a})
         print(
-            f"| {t} | {cell(pick(new, t))} | {cell(o)} | {cell(same)} "
+            f"| {t} | {cell(a)} | {cell(pick(new, t))} | {cell(same)} | {cell(pick(old, t))} "
             f"| {paper(PAPER_II['image'][t])} |"
         )
     print()
+    lang3 = runs.get("t2-language-v3", [])
     lang, lamp = runs.get("t2-language-v2", []), runs.get("t2-language-lamp-v3", [])
     print("### Table II, language instruction: VLMPC (privileged oracle, simulation) vs paper\n")
     print(
-        f"Instances {instances(lang)}; turn_on_lamp also with the switch as its sub-goal "
-        f"(`t2-language-lamp-v3`, instances {instances(lamp)}). No goal image: w_D = 0.\n"
+        f"Guide prior λ = 1: instances {instances(lang3)}; λ = 0: instances {instances(lang)}, "
+        f"turn_on_lamp also with the switch as its sub-goal (`t2-language-lamp-v3`, instances "
+        f"{instances(lamp)}; the λ = 1 run has the switch too). No goal image: w_D = 0.\n"
     )
-    print("| task | ours | ours, the switch as the lamp's sub-goal | paper |")
-    print("|---|---|---|---|")
+    print("| task | ours, λ = 1 | ours, λ = 0 | λ = 0, the switch as the lamp's sub-goal | paper |")
+    print("|---|---|---|---|---|")
     for t in TASKS:
         fixed = cell(pick(lamp, t)) if t == "turn_on_lamp" else "–"
-        print(f"| {t} | {cell(pick(lang, t))} | {fixed} | {paper(PAPER_II['language'][t])} |")
+        print(
+            f"| {t} | {cell(pick(lang3, t))} | {cell(pick(lang, t))} | {fixed} "
+            f"| {paper(PAPER_II['language'][t])} |"
+        )
+    print()
+    screens = {
+        "λ = 0 (`t2-language-v2`)": "t2-language-v2",
+        "attraction_vertical_weight 0.25": "screen-vw025",
+        "λ = 0.5": "screen-g05",
+        "λ = 0.5, attraction_vertical_weight 0": "screen-g05-vw0",
+        "λ = 1": "screen-g1",
+    }
+    print("### The guide prior's screen: language, instances 0–4, put_banana and grasp_towel\n")
+    print("| planner | put_banana | grasp_towel |")
+    print("|---|---|---|")
+    for label, run in screens.items():
+        eps = runs.get(run, [])
+        row = [cell(pick(eps, t, inst=set(range(5)))) for t in ("put_banana", "grasp_towel")]
+        print(f"| {label} | " + " | ".join(row) + " |")
     print()
     guide = runs.get("oracle-only", [])
     print(
         "### The oracle's direction alone (N = 1, T = 1, σ = 0, w_VLM = 1, w_sub = 0), goal image\n"
     )
     print(f"Instances {instances(guide)} (tablecloths change at 10 and 20).\n")
-    print("| task | guide alone | VLMPC, stage-aware φ_D, same instances |")
-    print("|---|---|---|")
+    print("| task | guide alone | VLMPC λ = 1, same instances | VLMPC λ = 0, same instances |")
+    print("|---|---|---|---|")
     for t in TASKS:
         g = pick(guide, t)
-        print(f"| {t} | {cell(g)} | {cell(pick(new, t, inst={e['instance'] for e in g}))} |")
+        ids = {e["instance"] for e in g}
+        print(
+            f"| {t} | {cell(g)} | {cell(pick(v3, t, inst=ids))} | {cell(pick(new, t, inst=ids))} |"
+        )
     print()
     print("### Simulator-predictor upper bound, goal image (privileged oracle, simulation)\n")
     sim_old = runs.get("sim-image-rest", []) + runs.get("sim-image", [])
