@@ -90,6 +90,8 @@ def instances(eps: list[dict]) -> str:
     seen = sorted({e["instance"] for e in eps})
     if not seen:
         return "none"
+    if len(seen) == 1:
+        return str(seen[0])
     return f"{seen[0]}–{seen[-1]}" if seen == list(range(seen[0], seen[-1] + 1)) else str(seen)
 
 
@@ -166,26 +168,40 @@ def main() -> None:
     print("### Simulator-predictor upper bound, goal image (privileged oracle, simulation)\n")
     sim_old = runs.get("sim-image-rest", []) + runs.get("sim-image", [])
     sim_new = runs.get("sim-stage", []) + runs.get("sim-image", [])  # the lamp is single-stage
+    sim_v3 = runs.get("sim-v3", []) + runs.get("sim-v3-lamp", [])
     print(
-        "| task | φ_D = 0.5 throughout | stage-aware φ_D | DMVFN-Act, stage-aware, same instances |"
+        "| task | φ_D = 0.5 throughout | stage-aware φ_D, λ = 0 | λ = 1 "
+        "| DMVFN-Act λ = 1, same instances | DMVFN-Act λ = 0, same instances |"
     )
-    print("|---|---|---|---|")
+    print("|---|---|---|---|---|---|")
     for t in TASKS:
-        sn = pick(sim_new, t)
-        same = pick(new, t, inst={e["instance"] for e in sn})
-        print(f"| {t} | {cell(pick(sim_old, t))} | {cell(sn)} | {cell(same)} |")
+        sv = pick(sim_v3, t)
+        ids = {e["instance"] for e in sv}
+        row = [
+            pick(sim_old, t),
+            pick(sim_new, t),
+            sv,
+            pick(v3, t, inst=ids),
+            pick(new, t, inst=ids),
+        ]
+        print(f"| {t} | " + " | ".join(cell(r) for r in row) + " |")
     print()
-    print("### Table III, goal image (privileged oracle, simulation) vs paper\n")
-    abl = [e for name, eps in runs.items() if name.startswith("t3-") for e in eps]
-    print("| method | " + " | ".join(TASKS) + " |")
-    print("|---|" + "---|" * len(TASKS))
-    for m in ("vlmpc-rs", "vlmpc-pd", "vlmpc-vs", "vp2-mppi", "vlmpc"):
-        row = []
-        for t in TASKS:
-            mine = pick(new, t, inst={0}) if m == "vlmpc" else pick(abl, t, m)
-            p = PAPER_III.get(m, {}).get(t)
-            row.append(cell(mine) + (f" (paper {paper(p)})" if p else ""))
-        print(f"| {m} | " + " | ".join(row) + " |")
+    abl3 = runs.get("t3-v3", [])
+    abl = [e for n, eps in runs.items() if n.startswith("t3-") and n != "t3-v3" for e in eps]
+    for title, ablations, full in (("λ = 1 (the ur5 preset now)", abl3, v3), ("λ = 0", abl, new)):
+        ids = {e["instance"] for e in ablations}
+        print(f"### Table III, goal image, {title} (privileged oracle, simulation) vs paper\n")
+        print(f"Instances {instances(ablations)}.\n")
+        print("| method | " + " | ".join(TASKS) + " |")
+        print("|---|" + "---|" * len(TASKS))
+        for m in ("vlmpc-rs", "vlmpc-pd", "vlmpc-vs", "vp2-mppi", "vlmpc"):
+            row = []
+            for t in TASKS:
+                mine = pick(full, t, inst=ids) if m == "vlmpc" else pick(ablations, t, m)
+                p = PAPER_III.get(m, {}).get(t)
+                row.append(cell(mine) + (f" (paper {paper(p)})" if p else ""))
+            print(f"| {m} | " + " | ".join(row) + " |")
+        print()
 
 
 if __name__ == "__main__":
