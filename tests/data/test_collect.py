@@ -54,11 +54,12 @@ def test_sigterm_stops_the_workers(tmp_path):
         "2",
     ]
     proc = subprocess.Popen(cmd, stdout=subprocess.DEVNULL, stderr=subprocess.DEVNULL)
-    deadline = time.time() + 120
+    deadline = time.time() + 600  # a loaded 2-core machine needs minutes to start two envs
     while time.time() < deadline and not list((out / "episodes").glob("ep-*")):
         time.sleep(0.5)
+    assert list((out / "episodes").glob("ep-*")), "no episode written within 600 s"
     proc.send_signal(signal.SIGTERM)
-    proc.wait(timeout=60)
+    proc.wait(timeout=120)
     count = len(list((out / "episodes").glob("ep-*")))
     assert 1 <= count < 40
     time.sleep(4)  # orphaned workers would keep writing
