@@ -215,11 +215,10 @@ class HierarchicalCost:
             if cost is not None and weight > 0:
                 valid &= np.isfinite(cost)
         total = mix_costs(pixel, knowledge, w_pixel, valid)
-        weight = self.config.guide_weight
-        used = guide is not None and weight > 0 and (pixel is not None or knowledge is not None)
-        if used:
-            assert guide is not None
+        weight, kept = self.config.guide_weight, None
+        if guide is not None and weight > 0 and (pixel is not None or knowledge is not None):
             total = np.where(valid, total + weight * minmax_normalise(guide, valid), np.inf)
+            kept = guide
         return CostBreakdown(
             pixel=pixel if pixel is not None else nan,
             knowledge=knowledge if knowledge is not None else nan.copy(),
@@ -229,5 +228,5 @@ class HierarchicalCost:
             total=total,
             valid=valid,
             w_pixel=w_pixel,
-            guide=guide if used else None,
+            guide=kept,
         )
