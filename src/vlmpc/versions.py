@@ -7,18 +7,22 @@ report can say what its numbers came from and warn when they come from more than
 
 The versions are read from the installed distributions' metadata (``importlib.metadata``), never by
 importing the packages: importing torch or MuJoCo costs seconds and, for MuJoCo, picks a GL
-backend, neither of which recording a version should do.
+backend, neither of which recording a version should do. A run from a git checkout also records
+the commit of the package's source (``vlmpc_commit``): the version number alone does not change
+between the commits a result table is built from.
 """
 
 from __future__ import annotations
 
 import ctypes
+import functools
 import os
 import platform
+import subprocess
 from importlib import metadata
 from pathlib import Path
 
-__all__ = ["DISTRIBUTIONS", "environment_versions", "version_of"]
+__all__ = ["DISTRIBUTIONS", "environment_versions", "source_commit", "version_of"]
 
 # Recorded name -> the distributions that provide it, first installed one wins. OpenCV ships as
 # four mutually exclusive wheels that all install the same `cv2` module.
@@ -63,15 +67,49 @@ def environment_versions() -> dict[str, str | None]:
 
     Returns:
         ``{"python": "3.11.7", "vlmpc": "0.1.0", "torch": "2.13.0+cpu", "numpy": …, "mujoco": …,
-        "dm_control": …, "robodesk": …, "gym": …, "opencv": …, "openai": …}``, with None for a
-        package that is not installed (e.g. openai without the ``openai`` extra). Keys always
-        appear, in this order, so that records of different environments compare key by key.
+        "dm_control": …, "robodesk": …, "gym": …, "opencv": …, "openai": …, "openblas_core": …,
+        "vlmpc_commit": …}``, with None for a package that is not installed (e.g. openai without
+        the ``openai`` extra) and for the commit outside a git checkout. Keys always appear, in
+        this order, so that records of different environments compare key by key.
     """
     out: dict[str, str | None] = {"python": platform.python_version()}
     for key, names in DISTRIBUTIONS.items():
         out[key] = version_of(*names)
     out["openblas_core"] = openblas_core()
+    out["vlmpc_commit"] = source_commit()
     return out
+
+
+@functools.cache
+def source_commit() -> str | None:
+    """The git commit the running package's source was checked out at, ``"-dirty"`` if edited.
+
+    Read once a process (the code a process runs is the code it imported). Only a checkout of this
+    project counts: the package must sit at ``src/vlmpc`` below the repository's top level, so an
+    installed wheel inside some other repository records None rather than that repository's commit.
+    "Dirty" means tracked files under ``src/`` differ from the commit; edits elsewhere (docs,
+    tests) do not change what an episode does.
+
+    Returns:
+        The full 40-hex commit, with ``"-dirty"`` appended when the source is modified; None when
+        the package is not in a git checkout or git is not available.
+    """
+    root = Path(__file__).resolve().parent.parent.parent
+    if not (root / ".git").exists():
+        return None
+    try:
+        head = _git(root, "rev-parse", "HEAD")
+        changed = _git(root, "status", "--porcelain", "--untracked-files=no", "--", "src")
+    except (OSError, subprocess.SubprocessError):
+        return None
+    return head + ("-dirty" if changed else "")
+
+
+def _git(root: Path, *args: str) -> str:
+    done = subprocess.run(
+        ["git", "-C", str(root), *args], capture_output=True, text=True, timeout=10, check=True
+    )
+    return done.stdout.strip()
 
 
 def openblas_core() -> str | None:
