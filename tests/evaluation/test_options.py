@@ -103,3 +103,15 @@ def test_the_block_overrides_file_says_what_the_documented_flags_say() -> None:
     by_flags = episode_config(build_parser().parse_args(["run", *flags]))
     by_file = episode_config(build_parser().parse_args(["run", "--config", str(toml)]))
     assert by_file.planner == by_flags.planner and len(by_file.planner) == 6
+
+
+def test_the_guide_overrides_file_is_the_block_file_plus_the_measured_flags() -> None:
+    here = Path(__file__).resolve().parents[2] / "docs/results/robodesk-blocks"
+    flags = ["--planner.cost.guide_weight", "1", "--planner.sampling.w_sub", "0"]
+    by_flags = episode_config(
+        build_parser().parse_args(["run", "--config", str(here / "blocks.toml"), *flags])
+    )
+    by_file = episode_config(
+        build_parser().parse_args(["run", "--config", str(here / "blocks-guide.toml")])
+    )
+    assert by_file.planner == by_flags.planner and len(by_file.planner) == 8
