@@ -94,8 +94,9 @@ def source_commit() -> str | None:
         The full 40-hex commit, with ``"-dirty"`` appended when the source is modified; None when
         the package is not in a git checkout or git is not available.
     """
-    root = Path(__file__).resolve().parent.parent.parent
-    if not (root / ".git").exists():
+    src = Path(__file__).resolve().parent.parent
+    root = src.parent
+    if src.name != "src" or not (root / ".git").exists():
         return None
     try:
         head = _git(root, "rev-parse", "HEAD")
