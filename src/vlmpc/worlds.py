@@ -25,7 +25,7 @@ import importlib.util
 import os
 import pkgutil
 import sys
-from collections.abc import Callable, Mapping
+from collections.abc import Callable, Mapping, Sequence
 from dataclasses import dataclass, field
 from importlib.metadata import entry_points
 from pathlib import Path
@@ -213,6 +213,9 @@ class WorldSpec:
         collect_policy: ``collect_policy(task, scripted, rng)`` -> the policy of one collected
             episode (called after the env is reset); None = no collection.
         effector: where its end effector is in recorded states, or None.
+        events: ``events(states, image_size)`` -> per episode (L+1, H, W) bool, the pixels where
+            a discrete event shows in each recorded frame (RoboDesk: a light ring toggling), for
+            training on rare events (`vlmpc.training.batches`); None = no events.
         oracle: the privileged oracle's table {task: Guide | TaskKnowledge}
             (`vlmpc.vlm.knowledge`), or None when the oracle cannot drive it.
         axis_hints: how each action axis moves things in its camera image, for VLM prompts.
@@ -249,6 +252,7 @@ class WorldSpec:
     make_env: Callable[[str, int, str], Any] | None = None
     collect_policy: Callable[[str, bool, np.random.Generator], CollectPolicy] | None = None
     effector: EffectorSupport | None = None
+    events: Callable[[Sequence[np.ndarray], int], list[np.ndarray]] | None = None
     oracle: Mapping[str, Any] | None = None
     axis_hints: Mapping[str, str] | None = None
     task_for_instruction: Callable[[str], str] | None = None

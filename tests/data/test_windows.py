@@ -132,3 +132,25 @@ def test_memory_mapped_episodes_gather_the_same_batches(tmp_path):
     for x, y in zip(vars(a.gather(idx)).values(), vars(b.gather(idx)).values(), strict=True):
         if x is not None:
             np.testing.assert_array_equal(x, y)
+
+
+def test_events_follow_their_target_frames_and_index_event_windows() -> None:
+    episodes = [_episode(5, 0), _episode(4, 100)]
+    events = [np.zeros((6, 4, 4), bool), np.zeros((5, 4, 4), bool)]
+    events[0][3, 1, 2] = True  # an event shows in frame 3 of episode 0
+    events[1][4, 0, 0] = True  # ... and in the last frame of episode 1
+    ws = WindowSet(episodes, horizon=2, events=events)
+    b = ws.gather(np.arange(len(ws)))
+    assert b.events is not None and b.events.shape == (len(ws), 2, 4, 4)
+    cur = b.context[:, 1, 0, 0, 0].astype(int)  # offset + i
+    hits = ws.event_windows()
+    # windows whose targets O_{t+1}, O_{t+2} include frame 3 (ep 0: i = 1, 2) or frame 4 (ep 1)
+    assert sorted(cur[hits].tolist()) == [1, 2, 102]
+    for w in range(len(ws)):
+        for k in range(2):
+            frame = cur[w] + 1 + k
+            expect = (frame == 3) or (frame == 104)
+            assert b.events[w, k].any() == expect
+    assert WindowSet(episodes).event_windows().size == 0
+    with pytest.raises(ValueError, match="events"):
+        WindowSet(episodes, events=[np.zeros((6, 4, 4), bool)])

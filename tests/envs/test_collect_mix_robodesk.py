@@ -13,6 +13,7 @@ from vlmpc.envs.robodesk_collect import (
     LIGHT_STATE_INDEX,
     LIGHTS,
     PressHold,
+    light_events,
     light_ring_masks,
     light_states,
     presses_pauses_policy,
@@ -42,6 +43,16 @@ def test_ring_masks_are_small_separate_regions_at_the_top() -> None:
     assert not (masks[0] & masks[1]).any() and not (masks[1] & masks[2]).any()
     cols = [np.nonzero(m.any(axis=0))[0].mean() for m in masks]
     assert cols[0] < cols[1] < cols[2]  # red, green, blue from left to right
+
+
+def test_light_events_mark_the_ring_of_a_toggling_light_in_its_frame() -> None:
+    states = np.zeros((4, 76))
+    states[1:3, LIGHT_STATE_INDEX[1]] = -0.005  # green lit in frames 1 and 2
+    (events,) = light_events([states], 64)
+    green = light_ring_masks(64)[1]
+    assert events.shape == (4, 64, 64)
+    assert not events[0].any() and not events[2].any()  # nothing toggles into frames 0, 2
+    assert np.array_equal(events[1], green) and np.array_equal(events[3], green)  # on, then off
 
 
 def test_press_hold_lights_a_ring_holds_it_then_pauses() -> None:

@@ -7,6 +7,7 @@ from vlmpc.training.losses import (
     LossConfig,
     box_l1,
     laplacian_l1,
+    masked_l1,
     motion_weighted_l1,
     prediction_loss,
 )
@@ -72,3 +73,24 @@ def test_effector_term_needs_boxes() -> None:
     assert terms["effector_l1"] == pytest.approx(1.0)
     base, _ = prediction_loss(out, target, target, LossConfig())
     assert float(total) == pytest.approx(float(base) + 2.0)
+
+
+def test_event_term_averages_over_the_event_pixels_only() -> None:
+    pred = torch.zeros(2, 3, 8, 8)
+    target = torch.zeros(2, 3, 8, 8)
+    target[0, :, 1, 1] = 0.5  # wrong where the event is
+    target[1, :, 5:, 5:] = 1.0  # wrong elsewhere, outside any event
+    events = torch.zeros(2, 8, 8, dtype=torch.bool)
+    events[0, 1, 1] = events[0, 2, 2] = True
+    assert float(masked_l1(pred, target, events)) == pytest.approx(0.25)  # (0.5 + 0) / 2 pixels
+    assert float(masked_l1(pred, target, torch.zeros_like(events))) == 0.0
+    out = DMVFNOutput(pred, [pred], None)
+    cfg = LossConfig(event_weight=4.0)
+    with pytest.raises(ValueError, match="event masks"):
+        prediction_loss(out, target, target, cfg)
+    total, terms = prediction_loss(out, target, target, cfg, events=events)
+    base, _ = prediction_loss(out, target, target, LossConfig())
+    assert terms["event_l1"] == pytest.approx(0.25)
+    assert float(total) == pytest.approx(float(base) + 1.0)
+    with pytest.raises(ValueError, match="event_weight must be >= 0"):
+        LossConfig(event_weight=-1.0)

@@ -95,6 +95,19 @@ def test_train_rejects_bad_arguments(store, tmp_path) -> None:
         main([*args])  # neither --steps nor --minutes
 
 
+def test_train_batch_shares(store, tmp_path, capsys) -> None:
+    args = ["train", "--data", str(store.root), "--no-progress", "--steps", "2", "--width", "0.1"]
+    out = tmp_path / "still"
+    assert main([*args, "--out", str(out), "--still-fraction", "0.25"]) == 0
+    state = json.loads((out / "train_state.json").read_text())
+    assert state["args"]["mix"]["still_fraction"] == 0.25
+    capsys.readouterr()
+    assert main([*args, "--out", str(tmp_path / "a"), "--still-fraction", "1.5"]) == 2
+    assert "--still-fraction must be in [0, 1)" in capsys.readouterr().err
+    assert main([*args, "--out", str(tmp_path / "b"), "--event-fraction", "0.2"]) == 2
+    assert "need a world with events" in capsys.readouterr().err
+
+
 def _store(root, names, seed, episodes=6, low=-1.0, high=1.0) -> EpisodeStore:
     meta = {"world": "toy", "image_size": 16, "action_names": names}
     dim = len(names)

@@ -12,6 +12,7 @@ from vlmpc.prediction.checkpoint import load_checkpoint
 from vlmpc.prediction.dmvfn_act import DMVFNAct, DMVFNActConfig
 from vlmpc.prediction.metrics import psnr
 from vlmpc.prediction.normalization import ActionNorm
+from vlmpc.training.batches import BatchMix
 from vlmpc.training.losses import LossConfig
 from vlmpc.training.trainer import TrainConfig, Trainer
 
@@ -145,3 +146,19 @@ def test_effector_weight_trains_with_boxes_and_refuses_without(tmp_path) -> None
         json.loads(line) for line in (tmp_path / "run" / "metrics.jsonl").read_text().splitlines()
     ]
     assert all(r["effector_l1"] > 0 for r in lines if "loss" in r)
+
+
+def test_event_and_still_windows_reach_the_loss(tmp_path) -> None:
+    episodes = _episodes(3)
+    events = [np.zeros((9, 16, 16), bool) for _ in episodes]
+    events[0][4, 3:6, 3:6] = True
+    train = WindowSet(episodes, horizon=1, events=events)
+    loss = LossConfig(event_weight=2.0)
+    mix = BatchMix(still_fraction=0.25, event_fraction=0.25)
+    options = {"steps": 3, "batch": 4, "warmup": 1, "log_every": 1}
+    cfg = TrainConfig(out=tmp_path / "run", loss=loss, mix=mix, **options)
+    Trainer(DMVFNAct(MODEL), NORM, train, None, cfg).run()
+    lines = [json.loads(x) for x in (tmp_path / "run" / "metrics.jsonl").read_text().splitlines()]
+    assert all(r["event_l1"] > 0 for r in lines if "loss" in r)  # one event window a batch
+    with pytest.raises(ValueError, match="event_weight > 0 needs a train_set built with events"):
+        Trainer(DMVFNAct(MODEL), NORM, WindowSet(episodes), None, cfg)

@@ -111,6 +111,27 @@ def add_arguments(p: argparse.ArgumentParser) -> None:
         default=0.0,
         help="weight of an L1 term inside the end-effector box (RoboDesk, board; default 0)",
     )
+    opt.add_argument(
+        "--event-weight",
+        type=float,
+        default=0.0,
+        help="weight of an L1 term on the pixels where an event shows (RoboDesk: a light ring "
+        "toggling; default 0)",
+    )
+    opt.add_argument(
+        "--event-fraction",
+        type=float,
+        default=0.0,
+        help="share of every batch drawn from windows with an event in their targets, in [0, 1) "
+        "(default 0)",
+    )
+    opt.add_argument(
+        "--still-fraction",
+        type=float,
+        default=0.0,
+        help="share of every batch made still windows (a frame held, hold actions), in [0, 1) "
+        "(default 0)",
+    )
     opt.add_argument("--augment", action="store_true", help="photometric jitter (off by default)")
     opt.add_argument("--seed", type=int, default=0)
     run = p.add_argument_group("run")
@@ -135,11 +156,13 @@ def run(args: argparse.Namespace) -> int:
     import torch
 
     from vlmpc.devices import resolve_device
+    from vlmpc.training.batches import BatchMix
     from vlmpc.training.distributed import Distributed
     from vlmpc.training.losses import LossConfig
     from vlmpc.training.setup import (
         ModelChoice,
         build_model,
+        hold_axis,
         load_run_data,
         make_norm,
         make_windows,
@@ -170,9 +193,15 @@ def run(args: argparse.Namespace) -> int:
             val_windows=args.val_windows,
             augment=args.augment,
             seed=args.seed,
-            loss=LossConfig(motion_weight=args.motion_weight, effector_weight=args.effector_weight),
+            loss=LossConfig(
+                motion_weight=args.motion_weight,
+                effector_weight=args.effector_weight,
+                event_weight=args.event_weight,
+            ),
         )
+        mix = _mix(args)  # bad shares fail before any episode is read
         data = load_run_data(args.data, args.max_episodes, args.val_fraction)
+        cfg.mix = BatchMix(mix.still_fraction, mix.event_fraction, hold_axis(data))
         resuming = (args.out / STATE_FILE).is_file()
         choice = ModelChoice(
             width=args.width,
@@ -188,8 +217,9 @@ def run(args: argparse.Namespace) -> int:
         for note in choice.notes:
             say(note)
         norm = make_norm(data, norm)
+        events = args.event_weight > 0 or args.event_fraction > 0
         train_set, val_set = make_windows(
-            data, args.multistep, args.start_windows, args.effector_weight
+            data, args.multistep, args.start_windows, args.effector_weight, events
         )
         meta = {
             # one store: its path, as before; several: the list
@@ -232,6 +262,17 @@ def run(args: argparse.Namespace) -> int:
         f"{result.samples_per_s:.1f} samples/s; checkpoint in {args.out}"
     )
     return 130 if result.interrupted else 0
+
+
+def _mix(args: argparse.Namespace) -> Any:
+    from vlmpc.training.batches import BatchMix
+
+    for name in ("still_fraction", "event_fraction"):
+        value = getattr(args, name)
+        if not 0.0 <= value < 1.0:
+            flag = "--" + name.replace("_", "-")
+            raise ValueError(f"{flag} must be in [0, 1), got {value}")
+    return BatchMix(args.still_fraction, args.event_fraction)
 
 
 def _progress_bar(total: int | None) -> tuple[Any, Any]:

@@ -59,6 +59,8 @@ class ClipBatch:
             unknown), or None when the set was built without boxes.
         coverage: (B, K+1, H, W) float32 fraction of each pixel of O_t .. O_{t+K} that the end
             effector covers, or None when the set was built without it.
+        events: (B, K, H, W) bool pixels of O_{t+1} .. O_{t+K} where a discrete scene event
+            shows in that frame (a light turning on or off), or None without events.
     """
 
     context: np.ndarray
@@ -67,6 +69,7 @@ class ClipBatch:
     targets: np.ndarray
     boxes: np.ndarray | None = None
     coverage: np.ndarray | None = None
+    events: np.ndarray | None = None
 
     def __len__(self) -> int:
         return int(self.context.shape[0])
@@ -96,6 +99,9 @@ class WindowSet:
             carried into every batch.
         coverage: optional (L+1, H, W) end-effector coverage per episode
             (`vlmpc.data.effector.effector_coverage`), carried into every batch.
+        events: optional (L+1, H, W) bool event masks per episode (`WorldSpec.events`: the
+            pixels where an event shows in that frame; frame 0 has none), carried into every
+            batch and indexed by `event_windows`.
     """
 
     def __init__(
@@ -105,6 +111,7 @@ class WindowSet:
         start_windows: bool = False,
         boxes: Sequence[np.ndarray] | None = None,
         coverage: Sequence[np.ndarray] | None = None,
+        events: Sequence[np.ndarray] | None = None,
     ):
         if horizon < 1:
             raise ValueError(f"horizon must be >= 1, got {horizon}")
@@ -112,6 +119,7 @@ class WindowSet:
             raise ValueError("WindowSet needs at least one episode")
         _check_per_frame("boxes", boxes, episodes, lambda ep: (ep.frames.shape[0], 4))
         _check_per_frame("coverage", coverage, episodes, lambda ep: ep.frames.shape[:3])
+        _check_per_frame("events", events, episodes, lambda ep: ep.frames.shape[:3])
         shape = episodes[0].frames.shape[1:]
         dim = episodes[0].actions.shape[1]
         frames: list[np.ndarray] = []
@@ -148,6 +156,7 @@ class WindowSet:
         self.coverage = (
             None if coverage is None else np.concatenate(coverage).astype(np.float32)
         )  # (F, H, W)
+        self.events = None if events is None else np.concatenate(events).astype(bool)  # (F, H, W)
         self.action_rows = np.concatenate(actions)  # (M, A)
         self.prev_idx = np.concatenate(prev_idx).astype(np.int64)  # (W,)
         self.cur_idx = np.concatenate(cur_idx).astype(np.int64)
@@ -196,7 +205,16 @@ class WindowSet:
         frame_rows = self.cur_idx[idx][:, None] + np.arange(self.horizon + 1)  # O_t .. O_{t+K}
         boxes = None if self.boxes is None else self.boxes[frame_rows]
         coverage = None if self.coverage is None else self.coverage[frame_rows]
-        return ClipBatch(ctx, past, future, targets, boxes, coverage)
+        events = None if self.events is None else self.events[frame_rows[:, 1:]]
+        return ClipBatch(ctx, past, future, targets, boxes, coverage, events)
+
+    def event_windows(self) -> np.ndarray:
+        """Indices of the windows with an event in some target frame (empty without events)."""
+        if self.events is None:
+            return np.zeros(0, np.int64)
+        has = np.asarray(self.events.reshape(self.events.shape[0], -1).any(axis=1))  # (F,)
+        rows = self.cur_idx[:, None] + 1 + np.arange(self.horizon)  # targets' frame rows
+        return np.nonzero(has[rows].any(axis=1))[0].astype(np.int64)
 
     def sample(self, batch_size: int, rng: np.random.Generator) -> ClipBatch:
         """A batch of windows drawn uniformly with replacement."""

@@ -10,6 +10,7 @@ the tracker's action Jacobian and the wording of its axes for VLM prompts. The e
 
 from __future__ import annotations
 
+from collections.abc import Sequence
 from pathlib import Path
 from typing import Any
 
@@ -213,6 +214,12 @@ def _effector_box(env: Any, source: str) -> Any:
     return env.boxes().get("end_effector")
 
 
+def _events(states: Sequence[np.ndarray], image_size: int) -> list[np.ndarray]:
+    from vlmpc.envs.robodesk_collect import light_events  # imports this module
+
+    return light_events(states, image_size)
+
+
 def _project(env: Any, states: np.ndarray) -> np.ndarray:
     return np.asarray(env.project(states[:, -3:]))  # the IK site: the state's last 3 entries
 
@@ -242,6 +249,7 @@ SPEC = _register(
             project=_project,
             state_dim=STATE_DIM,
         ),
+        events=_events,
         oracle=ORACLE,
         axis_hints=AXIS_HINTS,
         render_quality=True,

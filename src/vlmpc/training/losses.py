@@ -6,11 +6,14 @@ Total for one predicted step (K blocks, block k's merged output P_k, target G, c
       + final_weight · LapL1(P_final, G)                   only with the RGB head (P_final ≠ P_K)
       + motion_weight · L1 on P_final weighted to pixels where G differs from O_t
       + effector_weight · L1 on P_final averaged inside the end-effector box of O_t ∪ O_{t+1}
+      + event_weight · L1 on P_final averaged over the pixels where an event shows in G
 
 The motion term exists because most pixels of a robot scene are static: plain L1 is dominated by
 the background, so the arm, the only thing the actions move, gets little gradient. It counts every
 changed pixel, and in RoboDesk's renders the arm's shadows change ≈ 2/3 of the frame between two
 steps; the effector term puts the weight where the hand is (boxes from `vlmpc.data.effector`).
+The event term does the same for what no motion explains: a light ring that turns on is ≈ 40 of
+4,096 pixels in one step of ten, invisible in a mean over the frame (`vlmpc.training.batches`).
 """
 
 from __future__ import annotations
@@ -28,6 +31,7 @@ __all__ = [
     "box_l1",
     "box_masks",
     "laplacian_l1",
+    "masked_l1",
     "motion_weighted_l1",
     "prediction_loss",
 ]
@@ -47,6 +51,8 @@ class LossConfig:
         motion_scale: pixel change (in [0, 1]) at which a pixel counts as fully moving.
         effector_weight: weight of the L1 term inside the end-effector box (0 disables it;
             > 0 needs boxes with every batch).
+        event_weight: weight of the L1 term on the event pixels of the target (0 disables it;
+            > 0 needs event masks with every batch).
     """
 
     levels: int = 5
@@ -55,14 +61,18 @@ class LossConfig:
     motion_weight: float = 1.0
     motion_scale: float = 0.05
     effector_weight: float = 0.0
+    event_weight: float = 0.0
 
     def __post_init__(self) -> None:
         if not 1 <= self.levels <= 8:
             raise ValueError(f"levels must be in [1, 8], got {self.levels}")
         if not 0.0 < self.block_decay <= 1.0:
             raise ValueError(f"block_decay must be in (0, 1], got {self.block_decay}")
-        if self.final_weight < 0 or self.motion_weight < 0 or self.effector_weight < 0:
-            raise ValueError("final_weight, motion_weight and effector_weight must be >= 0")
+        weights = (self.final_weight, self.motion_weight, self.effector_weight, self.event_weight)
+        if min(weights) < 0:
+            raise ValueError(
+                "final_weight, motion_weight, effector_weight and event_weight must be >= 0"
+            )
         if not 0.0 < self.motion_scale <= 1.0:
             raise ValueError(f"motion_scale must be in (0, 1], got {self.motion_scale}")
 
@@ -101,11 +111,17 @@ def motion_weighted_l1(
     return (err * weight).sum() / weight.sum().clamp_min(1.0)
 
 
+def masked_l1(pred: torch.Tensor, target: torch.Tensor, mask: torch.Tensor) -> torch.Tensor:
+    """L1 averaged over the masked pixels of the batch (0 when none); (B, 3, H, W) images,
+    (B, H, W) mask."""
+    weight = mask[:, None].to(pred.dtype)
+    err = (pred - target).abs().mean(dim=1, keepdim=True)
+    return (err * weight).sum() / weight.sum().clamp_min(1.0)
+
+
 def box_l1(pred: torch.Tensor, target: torch.Tensor, boxes: torch.Tensor) -> torch.Tensor:
     """L1 averaged over the pixels inside each sample's box; (B, 3, H, W) images, (B, 4) boxes."""
-    mask = box_masks(boxes, pred.shape[-2], pred.shape[-1])[:, None].to(pred.dtype)
-    err = (pred - target).abs().mean(dim=1, keepdim=True)
-    return (err * mask).sum() / mask.sum().clamp_min(1.0)
+    return masked_l1(pred, target, box_masks(boxes, pred.shape[-2], pred.shape[-1]))
 
 
 def prediction_loss(
@@ -114,6 +130,7 @@ def prediction_loss(
     current: torch.Tensor,
     cfg: LossConfig,
     effector_box: torch.Tensor | None = None,
+    events: torch.Tensor | None = None,
 ) -> tuple[torch.Tensor, dict[str, float]]:
     """The loss of one predicted step and its terms (floats, for logging).
 
@@ -124,6 +141,7 @@ def prediction_loss(
         cfg: weights.
         effector_box: (B, 4) end-effector box of O_t ∪ O_{t+1}; needed when
             ``cfg.effector_weight > 0``.
+        events: (B, H, W) bool event pixels of the target; needed when ``cfg.event_weight > 0``.
     """
     if not output.blocks:
         raise ValueError("prediction_loss needs every block's output (call with return_blocks)")
@@ -151,4 +169,10 @@ def prediction_loss(
         effector = box_l1(output.final, target, effector_box)
         total = total + cfg.effector_weight * effector
         terms["effector_l1"] = float(effector.detach())
+    if cfg.event_weight > 0:
+        if events is None:
+            raise ValueError("event_weight > 0 needs event masks for every sample")
+        event = masked_l1(output.final, target, events)
+        total = total + cfg.event_weight * event
+        terms["event_l1"] = float(event.detach())
     return total, terms

@@ -10,7 +10,7 @@ from __future__ import annotations
 from collections.abc import Sequence
 from dataclasses import dataclass, field
 from pathlib import Path
-from typing import Any
+from typing import TYPE_CHECKING, Any
 
 import numpy as np
 import torch
@@ -22,7 +22,18 @@ from vlmpc.prediction.dmvfn_act import DMVFNAct, DMVFNActConfig
 from vlmpc.prediction.normalization import ActionNorm
 from vlmpc.prediction.rollout import checkpoint_dir
 
-__all__ = ["ModelChoice", "RunData", "build_model", "load_run_data", "make_norm", "make_windows"]
+if TYPE_CHECKING:
+    from vlmpc.worlds import WorldSpec
+
+__all__ = [
+    "ModelChoice",
+    "RunData",
+    "build_model",
+    "hold_axis",
+    "load_run_data",
+    "make_norm",
+    "make_windows",
+]
 
 
 @dataclass
@@ -210,10 +221,19 @@ def make_norm(data: RunData, norm: ActionNorm | None) -> ActionNorm:
 
 
 def make_windows(
-    data: RunData, multistep: int, start_windows: bool, effector_weight: float
+    data: RunData,
+    multistep: int,
+    start_windows: bool,
+    effector_weight: float,
+    events: bool = False,
 ) -> tuple[WindowSet, WindowSet | None]:
     """Training windows (horizon ``multistep``) and held-out horizon-1 windows, with effector
-    boxes where the loss or the validation uses them (RoboDesk, board)."""
+    boxes where the loss or the validation uses them (RoboDesk, board) and, with ``events``,
+    the training episodes' event masks (`WorldSpec.events`).
+
+    Raises:
+        ValueError: ``events`` for stores whose world has no events.
+    """
     from vlmpc.data.effector import effector_boxes, supports_effector
 
     world = str(data.world)  # "None" for mixed worlds: no effector boxes
@@ -226,6 +246,34 @@ def make_windows(
         boxes = effector_boxes([e.states for e in data.train], world, size, "projection")
     if supports_effector(world) and data.val:
         val_boxes = effector_boxes([e.states for e in data.val], world, size, "projection")
-    train = WindowSet(data.train, horizon=multistep, start_windows=start_windows, boxes=boxes)
+    masks = None
+    if events:
+        spec = _world_spec(data)
+        if spec is None or spec.events is None:
+            raise ValueError(
+                f"event windows and the event loss need a world with events (RoboDesk); "
+                f"{data.where} is {data.world or 'of no single world'}"
+            )
+        masks = spec.events([e.states for e in data.train], size)
+    train = WindowSet(
+        data.train, horizon=multistep, start_windows=start_windows, boxes=boxes, events=masks
+    )
     val = WindowSet(data.val, horizon=1, boxes=val_boxes) if data.val else None
     return train, val
+
+
+def hold_axis(data: RunData) -> int | None:
+    """The gripper axis of the stores' world (held by still windows), None when unknown."""
+    spec = _world_spec(data)
+    return None if spec is None else spec.action_space.gripper
+
+
+def _world_spec(data: RunData) -> WorldSpec | None:
+    from vlmpc.worlds import get_world
+
+    if data.world is None:
+        return None
+    try:
+        return get_world(data.world)
+    except ValueError:
+        return None

@@ -31,6 +31,7 @@ from vlmpc.prediction.checkpoint import load_checkpoint, save_checkpoint
 from vlmpc.prediction.dmvfn_act import DMVFNAct
 from vlmpc.prediction.metrics import box_masks, psnr
 from vlmpc.prediction.normalization import ActionNorm
+from vlmpc.training.batches import BatchMix, draw, rows
 from vlmpc.training.distributed import Distributed, StopFlag
 from vlmpc.training.losses import LossConfig, prediction_loss
 from vlmpc.training.schedule import WarmupCosine
@@ -57,6 +58,7 @@ class TrainConfig:
             since those would have to transform the actions too.
         seed: seeds the numpy and torch generators of this run.
         loss: loss weights.
+        mix: shares of event and still windows in every batch (`vlmpc.training.batches`).
     """
 
     out: Path
@@ -76,6 +78,7 @@ class TrainConfig:
     augment: bool = False
     seed: int = 0
     loss: LossConfig = field(default_factory=LossConfig)
+    mix: BatchMix = field(default_factory=BatchMix)
 
     def __post_init__(self) -> None:
         if (self.steps is None) == (self.minutes is None):
@@ -142,6 +145,8 @@ class Trainer:
             )
         if config.loss.effector_weight > 0 and train_set.boxes is None:
             raise ValueError("loss.effector_weight > 0 needs a train_set built with boxes")
+        if config.loss.event_weight > 0 and train_set.events is None:
+            raise ValueError("loss.event_weight > 0 needs a train_set built with events")
         if train_set.action_dim != model.config.action_dim:
             raise ValueError(
                 f"data has {train_set.action_dim} action axes, the model expects "
@@ -247,11 +252,15 @@ class Trainer:
                 raise ValueError("effector_weight > 0 needs a training set built with boxes")
             boxes = torch.from_numpy(union_boxes(batch.boxes[:, :-1], batch.boxes[:, 1:]))
             boxes = boxes.to(self.device)  # (B, K, 4): the box of O_t ∪ O_{t+1} of each step
+        events = None
+        if self.cfg.loss.event_weight > 0 and batch.events is not None:
+            events = torch.from_numpy(batch.events).to(self.device)  # (B, K, H, W)
         for tau in range(steps):
             acts = torch.stack((a_prev, a_cur, future[:, tau]), dim=1)  # (B, 3, A)
             out = self.net(prev, cur, acts, return_blocks=True, generator=self.gen)
             box = None if boxes is None else boxes[:, tau]
-            loss, t = prediction_loss(out, targets[:, tau], cur, self.cfg.loss, box)
+            event = None if events is None else events[:, tau]
+            loss, t = prediction_loss(out, targets[:, tau], cur, self.cfg.loss, box, event)
             total = total + loss / steps
             for k, v in t.items():
                 terms[k] = terms.get(k, 0.0) + v / steps
@@ -321,7 +330,7 @@ class Trainer:
                 for group in self.optimizer.param_groups:
                     group["lr"] = lr
                 # the same global batch on every rank (same RNG), each training on its slice
-                batch = _rows(self.train_set.sample(cfg.batch, self.rng), self.local)
+                batch = rows(draw(self.train_set, cfg.batch, self.rng, cfg.mix), self.local)
                 loss, terms = self._loss(batch)
                 if not torch.isfinite(loss):
                     raise FloatingPointError(f"loss became {float(loss)} at step {self.state.step}")
@@ -376,17 +385,3 @@ class Trainer:
         if best is None or val["val_psnr"] > best:
             self.state.best_val = val["val_psnr"]
             self.save(self.cfg.out / "best")
-
-
-def _rows(batch: ClipBatch, rows: slice) -> ClipBatch:
-    """Windows ``rows`` of a batch (this rank's part of the global batch)."""
-    if rows == slice(0, len(batch)):
-        return batch
-    return ClipBatch(
-        batch.context[rows],
-        batch.past_actions[rows],
-        batch.actions[rows],
-        batch.targets[rows],
-        None if batch.boxes is None else batch.boxes[rows],
-        None if batch.coverage is None else batch.coverage[rows],
-    )
