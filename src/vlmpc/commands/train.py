@@ -13,6 +13,10 @@ Examples::
     # stage 2 of the paper: adapt on 20 episodes of the target world
     vlmpc train --data data/target --init checkpoints/robodesk --max-episodes 20 --steps 500 \\
         --lr 1e-4 --out checkpoints/target
+    # rare events and still scenes: a quarter of every batch from windows where a light ring
+    # toggles (with an L1 term on those pixels), 15 % still windows (vlmpc.training.batches)
+    vlmpc train --data data/robodesk --data data/presses --init default --minutes 35 \\
+        --event-fraction 0.25 --event-weight 2 --still-fraction 0.15 --out checkpoints/events
     # ... also across action spaces: the board's (dx, dy) from RoboDesk's 5 axes ("default" is
     # the shipped RoboDesk checkpoint)
     vlmpc train --data data/board --init default --max-episodes 20 --minutes 15 \\
