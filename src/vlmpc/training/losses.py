@@ -163,16 +163,17 @@ def prediction_loss(
         motion = motion_weighted_l1(output.final, target, current, cfg.motion_scale)
         total = total + cfg.motion_weight * motion
         terms["motion_l1"] = float(motion.detach())
-    if cfg.effector_weight > 0:
-        if effector_box is None:
-            raise ValueError("effector_weight > 0 needs an effector_box for every sample")
-        effector = box_l1(output.final, target, effector_box)
-        total = total + cfg.effector_weight * effector
-        terms["effector_l1"] = float(effector.detach())
-    if cfg.event_weight > 0:
-        if events is None:
-            raise ValueError("event_weight > 0 needs event masks for every sample")
-        event = masked_l1(output.final, target, events)
-        total = total + cfg.event_weight * event
-        terms["event_l1"] = float(event.detach())
+    # the terms averaged over a region of the frame: (name, weight, region, what it needs, term)
+    regional = (
+        ("effector", cfg.effector_weight, effector_box, "an effector_box", box_l1),
+        ("event", cfg.event_weight, events, "event masks", masked_l1),
+    )
+    for name, weight, region, needs, term in regional:
+        if weight <= 0:
+            continue
+        if region is None:
+            raise ValueError(f"{name}_weight > 0 needs {needs} for every sample")
+        value = term(output.final, target, region)
+        total = total + weight * value
+        terms[f"{name}_l1"] = float(value.detach())
     return total, terms
