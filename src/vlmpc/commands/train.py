@@ -42,9 +42,13 @@ validation checkpoint.
 from __future__ import annotations
 
 import argparse
+import dataclasses
 import os
 from pathlib import Path
-from typing import Any
+from typing import TYPE_CHECKING, Any
+
+if TYPE_CHECKING:
+    from vlmpc.training.batches import BatchMix
 
 
 def add_arguments(p: argparse.ArgumentParser) -> None:
@@ -160,7 +164,6 @@ def run(args: argparse.Namespace) -> int:
     import torch
 
     from vlmpc.devices import resolve_device
-    from vlmpc.training.batches import BatchMix
     from vlmpc.training.distributed import Distributed
     from vlmpc.training.losses import LossConfig
     from vlmpc.training.setup import (
@@ -205,7 +208,7 @@ def run(args: argparse.Namespace) -> int:
         )
         mix = _mix(args)  # bad shares fail before any episode is read
         data = load_run_data(args.data, args.max_episodes, args.val_fraction)
-        cfg.mix = BatchMix(mix.still_fraction, mix.event_fraction, hold_axis(data))
+        cfg.mix = dataclasses.replace(mix, hold_axis=hold_axis(data))
         resuming = (args.out / STATE_FILE).is_file()
         choice = ModelChoice(
             width=args.width,
@@ -268,7 +271,8 @@ def run(args: argparse.Namespace) -> int:
     return 130 if result.interrupted else 0
 
 
-def _mix(args: argparse.Namespace) -> Any:
+def _mix(args: argparse.Namespace) -> BatchMix:
+    """The batch shares, checked with errors that name the flags."""
     from vlmpc.training.batches import BatchMix
 
     for name in ("still_fraction", "event_fraction"):

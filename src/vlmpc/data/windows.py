@@ -28,6 +28,7 @@ from __future__ import annotations
 
 from collections.abc import Callable, Iterator, Sequence
 from dataclasses import dataclass
+from functools import cached_property
 from pathlib import Path
 from typing import TYPE_CHECKING, Protocol
 
@@ -208,13 +209,18 @@ class WindowSet:
         events = None if self.events is None else self.events[frame_rows[:, 1:]]
         return ClipBatch(ctx, past, future, targets, boxes, coverage, events)
 
-    def event_windows(self) -> np.ndarray:
-        """Indices of the windows with an event in some target frame (empty without events)."""
+    @cached_property
+    def _event_windows(self) -> np.ndarray:
+        # computed once: a scan of every event mask, and a batch draw asks for it every step
         if self.events is None:
             return np.zeros(0, np.int64)
         has = np.asarray(self.events.reshape(self.events.shape[0], -1).any(axis=1))  # (F,)
         rows = self.cur_idx[:, None] + 1 + np.arange(self.horizon)  # targets' frame rows
         return np.nonzero(has[rows].any(axis=1))[0].astype(np.int64)
+
+    def event_windows(self) -> np.ndarray:
+        """Indices of the windows with an event in some target frame (empty without events)."""
+        return self._event_windows
 
     def sample(self, batch_size: int, rng: np.random.Generator) -> ClipBatch:
         """A batch of windows drawn uniformly with replacement."""
