@@ -77,3 +77,35 @@ def test_report_against_cli(tmp_path: Path) -> None:
     (empty / "episodes").mkdir(parents=True)
     (empty / "run.json").write_text(json.dumps({"config": {}}))
     assert main(["report", str(tmp_path / "a"), "--against", str(empty), "--out", str(out)]) == 2
+
+
+def test_across_seeds_pairs_the_same_starts_under_another_seed() -> None:
+    import pytest
+
+    a = [_ep("reach", 0, True, 4), _ep("reach", 1, False, 0)]
+    b = [{**e, "seed": 2} for e in (_ep("reach", 0, True, 6), _ep("reach", 1, True, 3))]
+    assert paired_rows(a, b)[0] == []  # by seed: nothing shared
+    rows, lone_a, lone_b = paired_rows(a, b, across_seeds=True)
+    reach = rows[0]
+    assert (reach.pairs, reach.only_b, reach.mean_steps_b, lone_a, lone_b) == (2, 1, 6.0, 0, 0)
+    twice = [*b, {**b[0], "seed": 3}]
+    with pytest.raises(ValueError, match="under seeds 2 and 3"):
+        paired_rows(a, twice, across_seeds=True)
+
+
+def test_report_across_seeds_cli(tmp_path: Path) -> None:
+    def fake(spec: Any, slots: int) -> dict[str, Any]:
+        ep = _ep(spec.job.task, spec.job.instance, spec.job.seed == 2, 5)
+        return {**ep, "seed": spec.job.seed, "planned_steps": 5}
+
+    for seed in (1, 2):
+        config = EvalConfig(suite="toy", tasks=("reach",), instances=2, seeds=(seed,))
+        run_eval(tmp_path / f"s{seed}", config, ["vlmpc"], runner=fake)
+    out = tmp_path / "rep"
+    args = ["report", str(tmp_path / "s2"), "--against", str(tmp_path / "s1"), "--out", str(out)]
+    assert main(args) == 2  # by seed the runs share nothing
+    assert main([*args, "--across-seeds"]) == 0
+    md = (out / "comparison.md").read_text()
+    assert "across planner seeds (A: seeds [2], B: seeds [1])" in md
+    assert "| vlmpc | reach | 2 | 2 | 0 | 2 | 0 | 0 | – | – |" in md
+    assert main(["report", str(tmp_path / "s1"), "--across-seeds"]) == 2

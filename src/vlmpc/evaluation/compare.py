@@ -3,7 +3,9 @@
 Two runs that differ in one thing (the predictor, the checkpoint, the VLM) are best compared on
 the same starts: episodes are paired by (method, task, seed, instance), so the table counts
 the starts only A solved, only B solved and both, and compares planned steps to success where
-both succeeded. Unpaired episodes are counted and left out.
+both succeeded. Unpaired episodes are counted and left out. ``across_seeds`` pairs by (method,
+task, instance) instead: the same starts under another planner seed, to measure what the seed
+alone changes (each run must then hold one seed per start).
 """
 
 from __future__ import annotations
@@ -17,7 +19,7 @@ from typing import Any
 from vlmpc.evaluation.report import _fmt, load_episodes
 from vlmpc.evaluation.report_data import look_label
 
-__all__ = ["PairedRow", "compare_runs", "paired_rows", "write_comparison"]
+__all__ = ["PairedRow", "compare_runs", "paired_rows", "seeds_of", "write_comparison"]
 
 Key = tuple[str, str, int, int]
 
@@ -47,8 +49,29 @@ class PairedRow:
     mean_steps_b: float | None
 
 
-def _key(e: dict[str, Any]) -> Key:
-    return (str(e["method"]), str(e["task"]), int(e["seed"]), int(e["instance"]))
+def _key(e: dict[str, Any], across_seeds: bool = False) -> Key:
+    seed = 0 if across_seeds else int(e["seed"])
+    return (str(e["method"]), str(e["task"]), seed, int(e["instance"]))
+
+
+def _by_key(episodes: Sequence[dict[str, Any]], across_seeds: bool, side: str) -> dict[Key, Any]:
+    """Episodes by pairing key; across seeds, a start run under two seeds cannot be paired."""
+    keyed: dict[Key, dict[str, Any]] = {}
+    for e in episodes:
+        k = _key(e, across_seeds)
+        if k in keyed:
+            m, t, _, j = k
+            raise ValueError(
+                f"run {side} holds start {m}/{t}/inst{j} under seeds {keyed[k]['seed']} and "
+                f"{e['seed']}: pairing across seeds needs one seed per start in each run"
+            )
+        keyed[k] = e
+    return keyed
+
+
+def seeds_of(episodes: Sequence[dict[str, Any]]) -> list[int]:
+    """The planner seeds a run's episodes were run with, sorted."""
+    return sorted({int(e["seed"]) for e in episodes})
 
 
 def _cell(
@@ -75,11 +98,17 @@ def _cell(
 
 
 def paired_rows(
-    episodes_a: Sequence[dict[str, Any]], episodes_b: Sequence[dict[str, Any]]
+    episodes_a: Sequence[dict[str, Any]],
+    episodes_b: Sequence[dict[str, Any]],
+    across_seeds: bool = False,
 ) -> tuple[list[PairedRow], int, int]:
-    """The paired table, and how many episodes of A and of B had no partner."""
-    a = {_key(e): e for e in episodes_a}
-    b = {_key(e): e for e in episodes_b}
+    """The paired table, and how many episodes of A and of B had no partner.
+
+    Args:
+        across_seeds: pair by (method, task, instance), ignoring the planner seed.
+    """
+    a = _by_key(episodes_a, across_seeds, "A")
+    b = _by_key(episodes_b, across_seeds, "B")
     shared = sorted(a.keys() & b.keys())
     differ = [
         k
@@ -89,10 +118,10 @@ def paired_rows(
         and a[k]["instance_sha256"] != b[k]["instance_sha256"]
     ]
     if differ:
-        m, t, s, j = differ[0]
+        m, t, _, j = differ[0]
         raise ValueError(
             f"the runs hold different task instances under the same names ({len(differ)} of "
-            f"{len(shared)} pairs, e.g. {m}/{t}/seed{s}-inst{j}): their goal files differ, so "
+            f"{len(shared)} pairs, e.g. {m}/{t}/inst{j}): their goal files differ, so "
             "pairing them start by start would compare different starts"
         )
     rows: list[PairedRow] = []
@@ -117,23 +146,32 @@ def _look_lines(a: Sequence[dict[str, Any]], b: Sequence[dict[str, Any]]) -> lis
     ]
 
 
-def compare_runs(run_a: Path | str, run_b: Path | str) -> tuple[list[PairedRow], int, int]:
+def compare_runs(
+    run_a: Path | str, run_b: Path | str, across_seeds: bool = False
+) -> tuple[list[PairedRow], int, int]:
     """`paired_rows` over the episode files of two run directories."""
-    return paired_rows(load_episodes(run_a), load_episodes(run_b))
+    return paired_rows(load_episodes(run_a), load_episodes(run_b), across_seeds)
 
 
-def write_comparison(run_a: Path | str, run_b: Path | str, out: Path | str) -> dict[str, Path]:
+def write_comparison(
+    run_a: Path | str, run_b: Path | str, out: Path | str, across_seeds: bool = False
+) -> dict[str, Path]:
     """Writes ``comparison.md`` and ``comparison.csv`` into ``out``; returns their paths."""
     episodes_a, episodes_b = load_episodes(run_a), load_episodes(run_b)
-    rows, lone_a, lone_b = paired_rows(episodes_a, episodes_b)
+    rows, lone_a, lone_b = paired_rows(episodes_a, episodes_b, across_seeds)
+    key = "(method, task, instance)" if across_seeds else "(method, task, seed, instance)"
     if not rows:
-        raise ValueError(f"{run_a} and {run_b} share no (method, task, seed, instance) episode")
+        raise ValueError(f"{run_a} and {run_b} share no {key} episode")
     out = Path(out)
     out.mkdir(parents=True, exist_ok=True)
+    seeds_a, seeds_b = seeds_of(episodes_a), seeds_of(episodes_b)
+    seeds = (
+        f" across planner seeds (A: seeds {seeds_a}, B: seeds {seeds_b})" if across_seeds else ""
+    )
     lines = [
         f"# Paired comparison: A = {Path(run_a).name}, B = {Path(run_b).name}",
         "",
-        f"Episodes paired by (method, task, seed, instance); unpaired and left out: {lone_a} of "
+        f"Episodes paired by {key}{seeds}; unpaired and left out: {lone_a} of "
         f"A, {lone_b} of B. Steps are planned steps to success over the starts both solved.",
         "",
         *_look_lines(episodes_a, episodes_b),
