@@ -228,3 +228,30 @@ def test_report_of_only_corrupt_files_says_so(tmp_path: Path) -> None:
     (tmp_path / "run.json").write_text("{not json")
     with pytest.raises(ValueError, match=r"run\.json is not valid JSON"):
         write_report(tmp_path)
+
+
+def test_seed_spread_counts_each_seed_and_its_deviation() -> None:
+    from vlmpc.evaluation.report import seed_spread
+
+    def ep(seed: int, instance: int, success: bool, task: str = "reach") -> dict[str, Any]:
+        return {"method": "vlmpc", "task": task, "seed": seed, "instance": instance,
+                "success": success, "planned_steps": 3}  # fmt: skip
+
+    eps = [ep(1, 0, True), ep(1, 1, True), ep(2, 0, True), ep(2, 1, False), ep(2, 0, False, "b")]
+    reach, b, pooled = seed_spread(eps)
+    assert (reach.seeds, reach.successes, reach.episodes) == ((1, 2), (2, 1), (2, 2))
+    assert reach.mean == pytest.approx(0.75) and reach.std == pytest.approx(math.sqrt(0.125))
+    assert (b.seeds, b.std) == ((2,), None)
+    assert (pooled.task, pooled.successes, pooled.episodes) == ("all", (2, 1), (2, 3))
+
+
+def test_report_has_a_seed_table_only_for_several_seeds(tmp_path: Path, run_dir: Path) -> None:
+    assert "per planner seed" not in write_report(run_dir)["markdown"].read_text()
+    config = EvalConfig(suite="toy", tasks=("reach",), instances=3, seeds=(1, 2))
+
+    def fake(spec: Any, slots: int) -> dict[str, Any]:
+        return {**_episode(spec.job, np.random.default_rng(0)), "success": spec.job.seed == 1}
+
+    run_eval(tmp_path / "two", config, ["vlmpc", "eval"], runner=fake)
+    md = write_report(tmp_path / "two")["markdown"].read_text()
+    assert "| vlmpc | reach | 3/3 | 0/3 | 50.0 ± 70.7 |" in md

@@ -10,7 +10,9 @@ Reads ``RUN_DIR/run.json`` and every ``RUN_DIR/episodes/<method>/<task>/*.json``
                            [0, 100] (the paper's Table II column for "move all blocks to
                            different areas"); the ablation table (paper Table III: success rate
                            and time per task and method); success per look when the episodes
-                           ran in several (e.g. ``--appearance-suite tablecloth3``)
+                           ran in several (e.g. ``--appearance-suite tablecloth3``); success
+                           per planner seed, with the mean and s.d. over seeds, when the
+                           episodes ran under several
     results.csv            the per-(method, task) numbers, plus one "all" row per method
     success_by_task.png    bar chart of success per task, one bar per method (paper Fig. 5)
     ablation.png           the ablation table as a figure
@@ -38,10 +40,12 @@ from vlmpc.evaluation.report_data import (
     CorruptEpisodeWarning,
     EpisodeScan,
     Row,
+    SeedSpread,
     appearance_lines,
     load_episodes,
     look_rows,
     scan_episodes,
+    seed_spread,
     summarise,
     version_lines,
     wilson_interval,
@@ -157,6 +161,21 @@ def _look_table(rows: Sequence[tuple[str, Row]]) -> list[str]:
             f"| {label} | {r.method} | {name} | {r.episodes} | {r.successes} | "
             f"{_pct(r.success_rate)} | {_pct(r.ci_low)}–{_pct(r.ci_high)} |"
         )
+    return lines
+
+
+def _seed_table(spreads: Sequence[SeedSpread]) -> list[str]:
+    seeds = sorted({s for sp in spreads for s in sp.seeds})
+    lines = [
+        "| method | task | " + " | ".join(f"seed {s}" for s in seeds) + " | mean ± s.d. (%) |",
+        "|---|---|" + "---:|" * (len(seeds) + 1),
+    ]
+    for sp in spreads:
+        by = dict(zip(sp.seeds, zip(sp.successes, sp.episodes, strict=True), strict=True))
+        cells = [f"{by[s][0]}/{by[s][1]}" if s in by else "–" for s in seeds]
+        spread = f"{_pct(sp.mean)} ± {_pct(sp.std)}" if sp.std is not None else _pct(sp.mean)
+        name = f"**{sp.task}**" if sp.task == "all" else sp.task
+        lines.append(f"| {sp.method} | {name} | " + " | ".join(cells) + f" | {spread} |")
     return lines
 
 
@@ -285,6 +304,16 @@ def write_report(run_dir: Path | str, out: Path | str | None = None) -> dict[str
     by_look = look_rows(episodes, config.get("methods", ()), config.get("tasks", ()))
     if len({label for label, _ in by_look}) > 1:
         lines += ["## Success per look", "", *_look_table(by_look), ""]
+    if len({int(e["seed"]) for e in episodes}) > 1:
+        spreads = seed_spread(episodes, config.get("methods", ()), config.get("tasks", ()))
+        lines += [
+            "## Success per planner seed",
+            "",
+            *_seed_table(spreads),
+            "",
+            "The same starts under each seed; the s.d. is over the seeds' success rates (n − 1).",
+            "",
+        ]
     lines += [
         "## Ablation (as the paper's Table III): success % / mean time to success (s)",
         "",

@@ -25,11 +25,13 @@ __all__ = [
     "CorruptEpisodeWarning",
     "EpisodeScan",
     "Row",
+    "SeedSpread",
     "appearance_lines",
     "load_episodes",
     "look_label",
     "look_rows",
     "scan_episodes",
+    "seed_spread",
     "summarise",
     "version_lines",
     "wilson_interval",
@@ -295,3 +297,54 @@ def look_rows(
     for e in episodes:
         groups.setdefault(look_label(e), []).append(e)
     return [(label, r) for label, eps in groups.items() for r in summarise(eps, methods, tasks)]
+
+
+@dataclass(frozen=True)
+class SeedSpread:
+    """Success of one (method, task) cell under each planner seed (task "all" pools tasks).
+
+    Attributes:
+        seeds: the planner seeds, sorted.
+        successes / episodes: per seed, in the order of ``seeds``.
+        mean / std: mean and sample standard deviation (n − 1) of the per-seed success rates;
+            ``std`` is None for a single seed.
+    """
+
+    method: str
+    task: str
+    seeds: tuple[int, ...]
+    successes: tuple[int, ...]
+    episodes: tuple[int, ...]
+    mean: float
+    std: float | None
+
+
+def _spread(method: str, task: str, eps: Sequence[dict[str, Any]]) -> SeedSpread:
+    seeds = tuple(sorted({int(e["seed"]) for e in eps}))
+    wins = tuple(sum(bool(e["success"]) for e in eps if int(e["seed"]) == s) for s in seeds)
+    counts = tuple(sum(int(e["seed"]) == s for e in eps) for s in seeds)
+    rates = [k / n for k, n in zip(wins, counts, strict=True)]
+    mean = sum(rates) / len(rates)
+    std = (
+        math.sqrt(sum((r - mean) ** 2 for r in rates) / (len(rates) - 1))
+        if len(rates) > 1
+        else None
+    )
+    return SeedSpread(method, task, seeds, wins, counts, mean, std)
+
+
+def seed_spread(
+    episodes: Sequence[dict[str, Any]],
+    methods: Sequence[str] = (),
+    tasks: Sequence[str] = (),
+) -> list[SeedSpread]:
+    """Per-seed success of every (method, task) and of each method's "all", in `summarise`'s
+    order: how much the planner seed alone moves a success rate (VP² runs several)."""
+    return [
+        _spread(r.method, r.task, [e for e in episodes if _in_cell(e, r.method, r.task)])
+        for r in summarise(episodes, methods, tasks)
+    ]
+
+
+def _in_cell(episode: dict[str, Any], method: str, task: str) -> bool:
+    return episode["method"] == method and (task == "all" or episode["task"] == task)
