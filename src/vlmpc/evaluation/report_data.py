@@ -14,6 +14,7 @@ from __future__ import annotations
 
 import json
 import math
+import statistics
 import warnings
 from collections.abc import Sequence
 from dataclasses import dataclass
@@ -324,13 +325,8 @@ def _spread(method: str, task: str, eps: Sequence[dict[str, Any]]) -> SeedSpread
     wins = tuple(sum(bool(e["success"]) for e in eps if int(e["seed"]) == s) for s in seeds)
     counts = tuple(sum(int(e["seed"]) == s for e in eps) for s in seeds)
     rates = [k / n for k, n in zip(wins, counts, strict=True)]
-    mean = sum(rates) / len(rates)
-    std = (
-        math.sqrt(sum((r - mean) ** 2 for r in rates) / (len(rates) - 1))
-        if len(rates) > 1
-        else None
-    )
-    return SeedSpread(method, task, seeds, wins, counts, mean, std)
+    std = statistics.stdev(rates) if len(rates) > 1 else None
+    return SeedSpread(method, task, seeds, wins, counts, statistics.fmean(rates), std)
 
 
 def seed_spread(
