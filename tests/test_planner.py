@@ -116,6 +116,30 @@ def test_place_pixel_weight_caps_w_d_only_at_a_place(
         PlannerConfig(place_pixel_weight=1.5)
 
 
+@pytest.mark.parametrize(
+    ("method", "cap", "answer", "expected"),
+    [
+        ("vlmpc", None, 1.0, 1.0),  # off by default: φ_D's answer, φ_C not asked
+        ("vlmpc", 0.5, 1.0, 0.5),  # capped: the knowledge cost is computed and mixed
+        ("vlmpc", 0.5, 0.0, 0.0),  # below the cap: φ_D's answer
+        ("vlmpc-pd", 0.5, 1.0, 1.0),  # pd is w_D = 1 by definition
+    ],
+)
+def test_pixel_weight_cap_keeps_the_knowledge_cost(
+    method: str, cap: float | None, answer: float, expected: float
+) -> None:
+    env = ToyPointEnv(with_obstacle=True)
+    obs = env.reset(seed=0)
+    cfg = PlannerConfig(method=method, sampling=SAMPLING, pixel_weight_cap=cap)  # type: ignore[arg-type]
+    planner = build_planner(cfg, ToyOracleVLM(w_pixel=answer), ToyPredictor(env), env.action_space)
+    res, _ = _plan(planner, obs, env.goal_task())
+    assert res.w_pixel == expected
+    assert np.all(np.isfinite(res.knowledge_cost)) == (expected < 1.0)
+    assert any("capped" in n for n in res.notes) == (expected != answer)
+    with pytest.raises(ValueError, match="pixel_weight_cap"):
+        PlannerConfig(pixel_weight_cap=-0.1)
+
+
 def test_best_is_not_sample_zero() -> None:
     """Guards the authors' release bug (warm start from sample 0): over seeds n* varies."""
     _, obs, _, planner, task = _setup()

@@ -261,8 +261,8 @@ class PlannerConfig:
         method: "vlmpc" (full), "vlmpc-rs" (μ_VLM = 0: no conditional sampling),
             "vlmpc-pd" (pixel cost only, w_D = 1), "vlmpc-vs" (VLM-assisted cost only, w_D = 0),
             "vp2-mppi" (VP² baseline: one MPPI round, pixel cost 0.5·Σ(pred − G)², no VLM),
-            "vlm-direction" (the VLM's direction alone: N = 1, σ = 0, w_sub = 0, so the executed
-            action is w_VLM·μ_VLM; the baseline the planner must beat).
+            "vlm-direction" (the VLM's direction alone: N = 1, σ = 0, w_sub = 0, w_VLM = 1, so
+            the executed action is μ_VLM, a full sign step; the baseline the planner must beat).
         sampling: the sampler's config (N, T, σ, w's, β).
         tracker: the tracker's config.
         cost: the cost's config.
@@ -276,6 +276,11 @@ class PlannerConfig:
             task's end, not the place, so its pixel cost pulls the arm past the waypoint.
             None: φ_D's answer is used as it is (the paper's rule). Not applied to "vlmpc-pd"
             (w_D = 1 by definition; φ_C is not asked).
+        pixel_weight_cap: cap on w_D at every step (ours; None: the paper's rule). φ_D answers
+            w_D = 1 for a one-stage goal-image task, which drops C_VLM, and on RoboDesk's
+            buttons the predicted pixel cost cannot see the press (`vlmpc bench ranking`,
+            `docs/results/ranking/`): a cap keeps the effector's attraction to the sub-goal
+            in the cost. Not applied to "vlmpc-pd".
     """
 
     method: Method = "vlmpc"
@@ -285,6 +290,7 @@ class PlannerConfig:
     mppi_gamma: float = 0.05
     rs_drop_mu_sub: bool = False
     place_pixel_weight: float | None = None
+    pixel_weight_cap: float | None = None
 
     def __post_init__(self) -> None:
         _check(self.method in METHODS, "PlannerConfig.method", f"one of {METHODS}", self.method)
@@ -293,6 +299,12 @@ class PlannerConfig:
             "PlannerConfig.place_pixel_weight",
             "None or in [0, 1]",
             self.place_pixel_weight,
+        )
+        _check(
+            self.pixel_weight_cap is None or 0.0 <= self.pixel_weight_cap <= 1.0,
+            "PlannerConfig.pixel_weight_cap",
+            "None or in [0, 1]",
+            self.pixel_weight_cap,
         )
         _check(
             math.isfinite(self.mppi_gamma) and self.mppi_gamma > 0,

@@ -13,10 +13,12 @@ Ablations (``PlannerConfig.method``), each changing exactly one thing:
 - "vlmpc-pd": w_D = 1 (pixel cost only; φ_D and φ_C are not asked; needs a goal image).
 - "vlmpc-vs": w_D = 0 (VLM-assisted cost only; φ_D is not asked).
 - "vlm-direction": not an ablation but the baseline the planner must beat: the composition root
-  gives it N = 1, σ = 0 and w_sub = 0, so it executes w_VLM·μ_VLM, the VLM's direction alone.
+  gives it N = 1, σ = 0, w_sub = 0 and w_VLM = 1, so it executes μ_VLM, the VLM's direction alone.
 
 With ``PlannerConfig.place_pixel_weight`` set, w_D is capped at that value while φ_C's sub-goal
-is a fixed place (an intermediate waypoint the goal image does not show). A sub-cost is computed
+is a fixed place (an intermediate waypoint the goal image does not show); with
+``PlannerConfig.pixel_weight_cap`` at every step (so φ_C is asked and C_VLM kept even where φ_D
+answers w_D = 1). A sub-cost is computed
 only when its weight is positive. Fallbacks: no goal image → w_D = 0; no
 end-effector or sub-goal box while w_D < 1 → w_D = 1 if a goal image exists; with no usable cost
 at all the sample nearest μ_t is executed. Each is recorded in ``PlanResult.notes``.
@@ -146,6 +148,10 @@ class VLMPCPlanner:
         reply = self.vlm.choose_weight(obs, task)
         if reply.fallback:
             fallbacks.append(f"weight: {reply.fallback}")
+        cap = self.config.pixel_weight_cap
+        if cap is not None and reply.w_pixel > cap:
+            notes.append(f"w_D {reply.w_pixel:g} capped at {cap:g}")
+            return cap
         return float(reply.w_pixel)
 
     def score(

@@ -58,7 +58,7 @@ def test_the_direction_alone_and_random_sampling() -> None:
     direction = planner_config("cpu", "vlm-direction", num_samples=40)
     assert direction.method == "vlm-direction"
     assert direction.sampling.num_samples == 1 and direction.sampling.sigma == (0.0,)
-    assert direction.sampling.w_sub == 0.0
+    assert direction.sampling.w_sub == 0.0 and direction.sampling.w_vlm == 1.0  # a full step
     ur5 = get_world("ur5_table")
     rs = planner_config("ur5", "vlmpc-rs", world=ur5)
     assert rs.rs_drop_mu_sub and rs.cost.guide_weight == 0.0  # no pull toward μ_t
