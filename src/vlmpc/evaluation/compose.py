@@ -346,7 +346,7 @@ def make_episode_vlm(config: EpisodeConfig, spec: World) -> VLM:
     from vlmpc.vlm.factory import make_vlm
 
     return make_vlm(
-        config.vlm,
+        str(config.vlm),
         world=spec.name,
         knowledge={spec.name: spec.oracle} if spec.oracle is not None else {},
         axis_hints=dict(spec.axis_hints) if spec.axis_hints is not None else None,
@@ -368,7 +368,7 @@ def describe_episode(
         kind = "DMVFN-Act" + (" (UNTRAINED weights)" if config.checkpoint == "untrained" else "")
     description: dict[str, Any] = {
         "vlm": config.vlm,
-        "vlm_kind": describe_vlm(config.vlm)
+        "vlm_kind": describe_vlm(str(config.vlm))
         if config.method != "vp2-mppi"
         else "none (vp2-mppi asks no VLM)",
         "predictor": predictor,

@@ -56,7 +56,9 @@ class RunOptions:
     Attributes:
         goal: "image" (the instance's goal image G) or "language" (the instruction L); None =
             the world's default.
-        vlm: a `vlmpc.vlm.make_vlm` spec ("oracle", "openai:gpt-4o", "replay:DIR", ...).
+        vlm: a `vlmpc.vlm.make_vlm` spec ("synthetic:gpt4o", "oracle", "openai:gpt-4o",
+            "replay:DIR", ...); None = the world's default (`World.default_vlm`: the calibrated
+            synthetic VLM where the world has one).
         predictor: "dmvfn" (DMVFN-Act) or "simulator" (the world itself: perfect, privileged).
         checkpoint: DMVFN-Act checkpoint directory; None = the world's shipped one; "untrained"
             = random weights (latency benchmarks only).
@@ -82,9 +84,12 @@ class RunOptions:
     """
 
     goal: str | None = field(default=None, metadata=_opt("image or language (world default)"))
-    vlm: str = field(
-        default="oracle",
-        metadata=_opt("oracle | synthetic:PRESET | openai:MODEL | replay:DIR | ..."),
+    vlm: str | None = field(
+        default=None,
+        metadata=_opt(
+            "synthetic:PRESET | oracle | openai:MODEL | replay:DIR | ... "
+            "(default: the world's, synthetic:gpt4o in the shipped worlds)"
+        ),
     )
     predictor: str = field(default="dmvfn", metadata=_opt("dmvfn or simulator"))
     checkpoint: str | None = field(
@@ -128,6 +133,7 @@ def resolve_options(options: RunOptions, spec: World, methods: tuple[str, ...]) 
     for name, default in (
         ("goal", spec.default_goal),
         ("preset", spec.default_preset),
+        ("vlm", spec.default_vlm),
         ("max_steps", spec.max_steps),
         ("goals_dir", spec.goals_dir),
     ):
@@ -282,7 +288,7 @@ class EpisodeConfig(RunOptions):
             task=str(self.task),
             instance=self.instance,
             goals_dir=self.goals_dir,
-            oracle=reads_boxes(self.vlm) if oracle is None else oracle,
+            oracle=reads_boxes(str(self.vlm)) if oracle is None else oracle,
             quality=self.quality,
             instruction=self.instruction,
             image_size=self.image_size,

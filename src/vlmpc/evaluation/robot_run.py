@@ -104,11 +104,17 @@ class HoldWithoutAnswer:
 
 def check_robot_options(config: EpisodeConfig, has_goal_image: bool) -> None:
     """Refuses what a robot cannot run (before anything is connected or loaded)."""
-    provider = config.vlm.strip().partition("?")[0].partition(":")[0].strip().lower()
+    provider = str(config.vlm).strip().partition("?")[0].partition(":")[0].strip().lower()
     if provider == "oracle":
         raise ValueError(
             "--vlm oracle reads a simulator's privileged state, which a robot has not: "
             "use a VLM (e.g. --vlm openai:gpt-4o or vllm:MODEL@URL)"
+        )
+    if provider == "synthetic":
+        raise ValueError(
+            f"--vlm {config.vlm} (the simulated worlds' default) sees a simulator's "
+            "segmentation render, which a robot has not: give a VLM (e.g. --vlm openai:gpt-4o "
+            "or vllm:MODEL@URL)"
         )
     if config.predictor != "dmvfn":
         raise ValueError("--predictor simulator needs a simulator: a robot runs --predictor dmvfn")

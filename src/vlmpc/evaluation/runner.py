@@ -256,7 +256,7 @@ class JobSpec:
 
 
 def _episode_config(config: EvalConfig, job: Job, run_dir: Path) -> dict[str, Any]:
-    network = not is_local(config.vlm)
+    network = not is_local(str(config.vlm))
     return {
         **options_of(config),
         "env": config.suite,
@@ -274,7 +274,7 @@ def execute_job(spec: JobSpec, slots: int = 4) -> dict[str, Any]:
     from vlmpc.evaluation.record import play
 
     config = EpisodeConfig(**spec.config)
-    network = not is_local(config.vlm)  # the oracle and the synthetic VLM: no cap needed
+    network = not is_local(str(config.vlm))  # the oracle and the synthetic VLM: no cap needed
     limiter = FileSemaphore(Path(spec.run_dir) / "vlm_slots", slots) if network else None
     episode = build_episode(config, vlm_limiter=limiter)
     try:

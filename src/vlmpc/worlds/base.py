@@ -160,6 +160,9 @@ class World:
         default_task, default_goal, default_preset, max_steps: defaults of an episode
             (``max_steps`` counts env steps with the zero-action step; ``default_task`` None =
             the first task).
+        default_vlm: the `vlmpc.vlm.make_vlm` spec used when ``--vlm`` is not given: a world
+            with a synthetic VLM sight table (`vlmpc.vlm.synthetic_sight`) names its calibrated
+            preset ("synthetic:gpt4o"), one without it the privileged "oracle".
         presets: the planner presets that suit its action units.
         planner_presets: presets of its own, by name (e.g. for actions in metres), next to
             `vlmpc.config.preset`'s.
@@ -191,6 +194,7 @@ class World:
     default_goal: ClassVar[str] = "image"
     presets: ClassVar[tuple[str, ...]] = ("cpu", "paper")
     default_preset: ClassVar[str] = "cpu"
+    default_vlm: ClassVar[str] = "oracle"
     planner_presets: ClassVar[Mapping[str, PlannerConfig]] = {}
     max_steps: ClassVar[int] = 15
     image_size: ClassVar[int] = 64

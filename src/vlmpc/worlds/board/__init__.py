@@ -109,6 +109,7 @@ class BoardWorld(World):
     default_goal = "language"
     presets = ("board",)
     default_preset = "board"
+    default_vlm = "synthetic:gpt4o"  # the calibrated synthetic VLM (docs/synthetic-vlm.md)
     planner_presets: ClassVar[Mapping[str, PlannerConfig]] = {"board": PRESET}
     max_steps = 200
     image_size = SIM_IMAGE_SIZE

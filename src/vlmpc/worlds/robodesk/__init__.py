@@ -106,6 +106,7 @@ class RoboDeskWorld(GoalFileWorld):
     goals_module = "vlmpc.worlds.robodesk.goals"
     goal_demo_steps = 15
     is_default = True  # the VP² benchmark: what --env means when not given
+    default_vlm = "synthetic:gpt4o"  # the calibrated synthetic VLM (docs/synthetic-vlm.md)
 
     def task_for_instruction(self, instruction: str) -> str:
         from vlmpc.worlds.robodesk.instructions import task_for_instruction

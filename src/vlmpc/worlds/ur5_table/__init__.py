@@ -125,6 +125,7 @@ class UR5TableWorld(GoalFileWorld):
     default_task = "put_banana"
     presets = ("ur5", "cpu", "paper")
     default_preset = "ur5"
+    default_vlm = "synthetic:gpt4o"  # the calibrated synthetic VLM (docs/synthetic-vlm.md)
     planner_presets: ClassVar[Mapping[str, PlannerConfig]] = {"ur5": PRESET}
     # RoboDesk's DMVFN-Act adapted on 200 episodes of this world (docs/results/ur5_table/)
     checkpoint = Path(__file__).resolve().parents[2] / "assets" / "checkpoints" / NAME
