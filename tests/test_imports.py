@@ -26,6 +26,7 @@ LAYERS: dict[str, int] = {
     "plugins": 0,
     "appearance": 1,
     "config": 1,
+    "language": 0,
     "worlds": 1,  # the registry, the World base class and the Env protocol
     "vlm": 2,
     "sampling": 2,

@@ -295,7 +295,7 @@ def test_instructions_are_checked():
     from vlmpc.worlds.ur5_table.tasks import task_for_instruction
 
     assert task_for_instruction("  Switch the lamp ON ") == "turn_on_lamp"
-    with pytest.raises(ValueError, match="valid ones are grasp_towel: grasp the towel"):
+    with pytest.raises(ValueError, match="did not understand 'fold'"):
         task_for_instruction("fold the towel")
     with pytest.raises(ValueError, match="another task"):
         UR5TableEnv("grasp_towel", instruction="turn on the lamp")

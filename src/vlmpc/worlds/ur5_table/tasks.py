@@ -21,6 +21,7 @@ from __future__ import annotations
 
 import numpy as np
 
+from vlmpc.worlds.ur5_table.instructions import task_for_instruction as read_instruction
 from vlmpc.worlds.ur5_table.scene import OBJECTS, SWITCH_POS, TABLECLOTHS, WATER_CELL, WATER_GRID
 
 __all__ = [
@@ -148,17 +149,13 @@ def sample_layout(task: str, rng: np.random.Generator) -> tuple[dict[str, np.nda
 
 
 def task_for_instruction(text: str) -> str:
-    """The task whose paraphrases include ``text`` (case and surrounding spaces ignored).
+    """The task ``text`` asks for, read by `vlmpc.worlds.ur5_table.instructions` (paraphrases,
+    synonyms, any word order; every template above parses to its task).
 
     Raises:
-        ValueError: one line listing the instructions this world understands.
+        ValueError: one line naming the word or what was not understood.
     """
-    key = " ".join(text.lower().split()).rstrip(".")
-    for task, options in TEMPLATES.items():
-        if key in options:
-            return task
-    known = "; ".join(f"{t}: " + " | ".join(o) for t, o in TEMPLATES.items())
-    raise ValueError(f"unknown ur5_table instruction {text!r}; valid ones are {known}")
+    return read_instruction(text)
 
 
 def needed_tool_points(poses: dict[str, np.ndarray]) -> list[np.ndarray]:
