@@ -45,10 +45,12 @@ __all__ = [
     "Reading",
     "Thing",
     "Vocabulary",
+    "check_words",
     "parse",
     "phrases",
     "read",
     "tokens",
+    "unknown_words",
 ]
 
 
@@ -348,7 +350,7 @@ def parse(text: str, vocabulary: Vocabulary) -> str:
     reading = read(text, v)
     if not reading.tokens:
         raise InstructionError(text, f"names no {v.world} task ({reads})")
-    unknown = list(dict.fromkeys(w for w in reading.tokens if w not in v.vocabulary))
+    unknown = unknown_words(text, v)
     if unknown:
         said = ", ".join(map(repr, unknown))
         if not (reading.verbs or reading.things or reading.properties):
@@ -391,6 +393,26 @@ def parse(text: str, vocabulary: Vocabulary) -> str:
     raise InstructionError(
         text, f"names no {v.world} task: {nearest.task} would need {needs} ({reads})"
     )
+
+
+def unknown_words(text: str, vocabulary: Vocabulary) -> list[str]:
+    """The words of ``text`` that ``vocabulary`` does not know (an inflection of a known word
+    is known), each once, in order."""
+    known = vocabulary.vocabulary
+    return list(dict.fromkeys(w for w in tokens(text, known) if w not in known))
+
+
+def check_words(text: str, vocabulary: Vocabulary) -> None:
+    """Refuses ``text`` if it says a word ``vocabulary`` does not know (for a world that reads
+    its tasks' details itself, after the shared check of its words).
+
+    Raises:
+        InstructionError: one line naming the words and what the world reads.
+    """
+    unknown = unknown_words(text, vocabulary)
+    if unknown:
+        said = ", ".join(map(repr, unknown))
+        raise InstructionError(text, f"did not understand {said} (it reads {vocabulary.summary})")
 
 
 def _missing(family: Family, reading: Reading) -> list[str]:

@@ -34,6 +34,7 @@ from __future__ import annotations
 
 from collections.abc import Sequence
 
+from vlmpc.language import InstructionError, check_words
 from vlmpc.worlds.board.goal import BLOCKS_8, BoardGoal
 from vlmpc.worlds.board.vocabulary import (
     AREA_SET_NOUNS,
@@ -44,6 +45,7 @@ from vlmpc.worlds.board.vocabulary import (
     PLURAL,
     SEPARATE_WORDS,
     TOGETHER_WORDS,
+    VOCABULARY,
     Mention,
     Reading,
     read_mentions,
@@ -59,7 +61,7 @@ _BLOCK_FORM = "'<red|blue|green|yellow> <moon|pentagon|cube|star>'"
 
 
 def _refuse(text: str, why: str) -> ValueError:
-    return ValueError(f"instruction {text!r} {why}")
+    return InstructionError(text, why)
 
 
 def _is_all_form(tokens: list[str], negated: list[bool]) -> bool:
@@ -131,6 +133,7 @@ def parse_instruction(text: str) -> BoardGoal:
             shape alone), a block not on the board, no area or no single area, two goals at
             once, a relation the board has no task for, or an all-blocks form that is no task.
     """
+    check_words(text, VOCABULARY)
     r = read_mentions(text)
     tokens, negated = r.tokens, r.negated
     if _is_all_form(tokens, negated):

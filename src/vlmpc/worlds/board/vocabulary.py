@@ -11,7 +11,9 @@ from __future__ import annotations
 import re
 from dataclasses import dataclass, field
 
-__all__ = ["COLOURS"]
+from vlmpc.language import Family, Thing, Vocabulary
+
+__all__ = ["COLOURS", "VOCABULARY"]
 
 # ---- vocabulary -----------------------------------------------------------------------------
 
@@ -86,6 +88,63 @@ TOGETHER_WORDS = _words("together touch touches meet meets join adjacent")
 _NOT_AFTER_RIGHT = _words("now away here there next by beside against into up at on onto in over")
 _DETERMINERS = _words("the a an this that its their your")
 _AREA_PREPOSITIONS = _words("to in into toward towards at on onto inside over")
+_CLAUSE_MARKS = _words("| but then while yet so instead")
+_RELATION_WORDS = {w for words, _ in _RELATIONS for w in words}
+_FILLERS = _words(
+    "so it they them sure no two four eight share shares should must make go there here where "
+    "is as are be been of out at what way anything other than up which whole"
+)
+
+# The words the board knows, for the shared check of `vlmpc.language` (each word of an
+# instruction must be one of them); which block goes where is read by `read_mentions` below.
+_BLOCKS = Thing(
+    "block",
+    nouns=tuple(sorted(set(_SHAPES) | GENERIC | _OTHER_SHAPES | _SKIP_IN_BLOCK)),
+    adjectives={c: (c,) for c in (*COLOURS, *sorted(_OTHER_COLOURS))},
+)
+_AREAS = Thing(
+    "area",
+    nouns=tuple(sorted(_AREA_NOUNS | CORNERISH | AREA_SET_NOUNS)),
+    adjectives={
+        **{w: (w,) for w in (*_VERTICAL, *_HORIZONTAL, *sorted(_MIDDLE))},
+        "filler": tuple(sorted(_FILLER_IN_AREA)),
+    },
+)
+_SURFACE = Thing("board", nouns=tuple(sorted(_SURFACES)))
+_BOARD_VERBS = tuple(sorted(_VERBS))
+VOCABULARY = Vocabulary(
+    world="board",
+    things=(_BLOCKS, _AREAS, _SURFACE),
+    families=(
+        Family("block_to_area", verbs=_BOARD_VERBS, things=("block", "area"), extras=("board",)),
+        Family("block_to_block", verbs=_BOARD_VERBS, things=("block",), extras=("board",)),
+        Family("separate", verbs=_BOARD_VERBS, things=("block",), extras=("board",)),
+        Family("all_to_areas", verbs=_BOARD_VERBS, things=("block", "area"), extras=("board",)),
+    ),
+    summary=(
+        "push the <red|blue|green|yellow> <moon|pentagon|cube|star> to an area of the board "
+        "(top left corner, bottom, center, …), next to or away from another block, or every "
+        "block to a different area"
+    ),
+    prepositions=tuple(sorted(_AREA_PREPOSITIONS | _RELATION_WORDS)),
+    fillers=tuple(
+        sorted(
+            _DETERMINERS
+            | _FILLERS
+            | _ANYWHERE
+            | _BUT
+            | _CLAUSE_MARKS - {"|"}
+            | DISTINCT
+            | SEPARATE_WORDS
+            | TOGETHER_WORDS
+            | _NOT_AFTER_RIGHT
+            | {w for s in _STAY for w in s.split()}
+            | _words("all every each except excluding")
+        )
+    ),
+    known=tuple(sorted(DIRECTIONS)),
+    negations=tuple(sorted(_CLAUSE_NEGATIONS | _words("leave keep dont"))),
+)
 
 
 # ---- mentions -------------------------------------------------------------------------------
@@ -216,9 +275,6 @@ def _is_source(tokens: list[str], i: int) -> bool:
     """An area said after "from" or "out of" ("out of the top left"): where a block starts."""
     k = i - 1 if i > 0 and tokens[i - 1] in _DETERMINERS else i
     return (k > 0 and tokens[k - 1] == "from") or tokens[max(k - 2, 0) : k] == ["out", "of"]
-
-
-_CLAUSE_MARKS = _words("| but then while yet so instead")
 
 
 def _clause_ends(tokens: list[str], i: int) -> int:
