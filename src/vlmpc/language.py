@@ -388,7 +388,10 @@ def parse(text: str, vocabulary: Vocabulary) -> str:
         raise InstructionError(text, f"reads as {named[0].task}, but {_misfit(named[0], reading)}")
     if not (reading.verbs or reading.things):
         raise InstructionError(text, f"names no {v.world} task: no object, no action ({reads})")
-    nearest = min(v.families, key=lambda f: (len(_missing(f, reading)), _misfit(f, reading) or ""))
+    # the nearest family: the fewest things missing, then the fewest verbs it does not take
+    nearest = min(
+        v.families, key=lambda f: (len(_missing(f, reading)), len(reading.verbs - set(f.verbs)))
+    )
     needs = " and ".join(_missing(nearest, reading))
     raise InstructionError(
         text, f"names no {v.world} task: {nearest.task} would need {needs} ({reads})"

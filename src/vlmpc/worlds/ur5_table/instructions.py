@@ -85,7 +85,7 @@ FAMILIES = (
         ),
         things=("banana", "bowl"),
         extras=("table", "gripper"),
-        prepositions=phrases("in, into, inside, onto, on, to, from, off, of, with"),
+        prepositions=phrases("in, into, inside, onto, on, to, from, off, of, with, over"),
     ),
     Family(
         "turn_on_lamp",
@@ -136,7 +136,7 @@ VOCABULARY = Vocabulary(
         "in, into, inside, onto, on, to, from, off, of, with, using, up, around, over, away, "
         "near, by, out"
     ),
-    fillers=phrases("there, all, carefully, gently, for, which, sitting, lying, next"),
+    fillers=phrases("there, all, carefully, gently, for, which, sitting, lying"),
     rules=(_turns_off,),
 )
 
