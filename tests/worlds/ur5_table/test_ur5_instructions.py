@@ -234,3 +234,22 @@ def test_the_issue_sentences_parse():
 
 def test_the_vocabulary_names_the_tasks_of_the_world():
     assert tuple(f.task for f in VOCABULARY.families) == TASKS
+
+
+def test_a_free_instruction_chooses_the_task_of_a_run():
+    from vlmpc.evaluation.options import EpisodeConfig
+
+    assert EpisodeConfig(env="ur5_table", instruction="put the banana into the bowl").task == (
+        "put_banana"
+    )
+    config = EpisodeConfig(env="ur5_table", instruction="clean the spill with the cloth")
+    assert config.task == "wipe_water"
+
+
+def test_the_cli_refuses_an_unknown_word_in_one_line_with_exit_2(capsys):
+    from vlmpc.cli import main
+
+    assert main(["run", "--env", "ur5_table", "--instruction", "fold the towel"]) == 2
+    err = capsys.readouterr().err.strip()
+    assert len(err.splitlines()) == 1 and "Traceback" not in err, err
+    assert "did not understand 'fold'" in err and "it reads grasp the towel" in err
