@@ -60,6 +60,7 @@ THINGS = (
     Thing("floor", nouns=("floor", "ground", "edge")),
 )
 
+_OPEN = phrases("open, open up, slide, slide open, pull, pull open, pull out, drag, get")
 _BLOCK_VERBS = phrases("push, knock, shove, nudge, drop, throw, take, move, tip, remove, get, put")
 FAMILIES = (
     *(
@@ -68,13 +69,13 @@ FAMILIES = (
     ),
     Family(
         "open_slide",
-        verbs=("open", "slide", "push", "move", "pull", "drag", "shove", "nudge", "get"),
+        verbs=(*_OPEN, *phrases("push, move, shove, nudge")),
         things=("slide",),
         extras=("desk",),
     ),
     Family(
         "open_drawer",
-        verbs=("open", "pull", "pull out", "pull open", "slide", "drag", "get"),
+        verbs=_OPEN,
         things=("drawer",),
         extras=("desk",),
     ),
