@@ -92,7 +92,7 @@ _CLAUSE_MARKS = _words("| but then while yet so instead")
 _RELATION_WORDS = {w for words, _ in _RELATIONS for w in words}
 _FILLERS = _words(
     "so it they them sure no two four eight share shares should must make go there here where "
-    "is as are be been of out at what way anything other than up which whole"
+    "is as are be been of out at what way anything other than up which whole single between"
 )
 
 # The words the board knows, for the shared check of `vlmpc.language` (each word of an
