@@ -1,215 +1,23 @@
-"""Reading a language instruction into a task: one parser for every world that takes language.
-
-A world declares a `Vocabulary`: the `Thing`s it can name (nouns and their synonyms, adjectives),
-its task `Family`s (the verbs that do a task and their synonyms, the things a task needs and
-those it may name besides, the prepositions it takes), and its filler words. `parse(text,
-vocabulary)` returns the one task the instruction asks for, or raises `InstructionError` (a
-`ValueError`) whose one line starts with ``instruction '<text>'`` and says why:
-
-- a word the vocabulary does not have: the message names it, and what the world reads;
-- a negation ("don't …", "never …"): a task is one thing to do;
-- a rule of the world (`Vocabulary.rules`) that refuses with its own reason;
-- more than one task matched: the message lists them (ambiguous, or two tasks at once);
-- no task matched: the message says what the nearest task still needs.
-
-How an instruction is read. Case and punctuation are ignored; "n't" reads "not", a possessive
-"'s" is dropped and hyphens split words; a word the vocabulary lacks is tried without -s, -es,
--ed or -ing ("pressed" reads "press", "wiping" reads "wipe"). Then, with word order free:
-
-1. noun phrases of several words ("tea towel", "water bottle");
-2. verb phrases, longest first; a phrase's later words may follow within a few words ("switch the
-   lamp on", "pick the towel up");
-3. single words: nouns, adjectives (an adjective that describes one thing only names it, "tap
-   red"), prepositions and verbs. A word that is both a verb and a noun ("switch", "light",
-   "slide") is a noun after an article, an adjective or another noun ("the lamp's switch",
-   "the light"), else a verb ("switch the lamp on").
-
-A family matches when the instruction names every thing and property it needs (and one of its
-`Family.needs` words when it has some), names no other thing than those it may name, says no
-verb that is not one of its verbs, and no preposition it does not take.
-"""
+"""Reading an instruction with a world's `Vocabulary` into its task (the rules are told in the
+docstring of `vlmpc.language`)."""
 
 from __future__ import annotations
 
 import re
-from collections.abc import Callable, Iterable, Mapping
-from dataclasses import dataclass, field
+from collections.abc import Iterable
 
-__all__ = [
-    "ARTICLES",
-    "FILLERS",
-    "NEGATIONS",
-    "PARTICLE_GAP",
-    "Family",
-    "InstructionError",
-    "Reading",
-    "Thing",
-    "Vocabulary",
-    "check_words",
-    "parse",
-    "phrases",
-    "read",
-    "tokens",
-    "unknown_words",
-]
-
-
-def phrases(text: str) -> tuple[str, ...]:
-    """The comma-separated phrases of ``text``: ``phrases("pick up, lift")`` is
-    ``("pick up", "lift")`` (how vocabularies write their word lists)."""
-    return tuple(p.strip() for p in text.split(",") if p.strip())
-
-
-# Words every world reads as filler: articles, politeness, pronouns, conjunctions.
-ARTICLES = frozenset(phrases("the, a, an, this, that, these, those, its, their, my, your, our"))
-FILLERS = ARTICLES | frozenset(
-    phrases(
-        "please, kindly, can, could, would, will, you, i, we, me, us, want, need, like, it, "
-        "them, one, then, and, now, just, is, are, be, do, so, go, ahead, try"
-    )
+from vlmpc.language.vocabulary import (
+    ARTICLES,
+    NEGATIONS,
+    Family,
+    InstructionError,
+    Reading,
+    Vocabulary,
 )
-NEGATIONS = frozenset(("not", "never"))
+
+__all__ = ["PARTICLE_GAP", "check_words", "parse", "read", "tokens", "unknown_words"]
+
 PARTICLE_GAP = 4  # the most words between a verb and a later word of its phrase ("switch … on")
-
-
-class InstructionError(ValueError):
-    """An instruction that names no single task; the message is one line saying why."""
-
-    def __init__(self, text: str, why: str) -> None:
-        super().__init__(f"instruction {text!r} {why}")
-
-
-@dataclass(frozen=True)
-class Thing:
-    """An object a world's instructions can name.
-
-    Attributes:
-        name: its name in families and messages ("bowl").
-        nouns: the words or phrases that name it, synonyms included ("bowl", "dish").
-        adjectives: property name -> the words that say it ({"upright": ("upright", "standing")}).
-    """
-
-    name: str
-    nouns: tuple[str, ...]
-    adjectives: Mapping[str, tuple[str, ...]] = field(default_factory=dict)
-
-
-@dataclass(frozen=True)
-class Family:
-    """A task and the words that ask for it.
-
-    Attributes:
-        task: the task's name.
-        verbs: the verbs (phrases too: "turn on", "pick up") that do it, synonyms included.
-        things: the names of the things it needs named.
-        properties: the adjective properties it needs said ("red" of the button).
-        extras: the things it may name besides (a tool, an obstacle, the table).
-        prepositions: the prepositions it takes; None: any the vocabulary has.
-        needs: words of which it needs one said ("off", "floor": where a block goes); none: no
-            such need.
-    """
-
-    task: str
-    verbs: tuple[str, ...]
-    things: tuple[str, ...]
-    properties: tuple[str, ...] = ()
-    extras: tuple[str, ...] = ()
-    prepositions: tuple[str, ...] | None = None
-    needs: tuple[str, ...] = ()
-
-
-@dataclass(frozen=True)
-class Reading:
-    """What an instruction says, in the vocabulary's terms.
-
-    Attributes:
-        text: the instruction as given.
-        tokens: its normalised words, in order.
-        verbs: the verb phrases said, as declared ("turn on").
-        things: the things named (by a noun, or by an adjective that describes one thing only).
-        nouns: the things named by a noun.
-        properties: the adjective properties said ("red").
-        prepositions: the prepositions said (those not taken by a verb phrase).
-    """
-
-    text: str
-    tokens: tuple[str, ...]
-    verbs: frozenset[str]
-    things: frozenset[str]
-    nouns: frozenset[str]
-    properties: frozenset[str]
-    prepositions: frozenset[str]
-
-    @property
-    def words(self) -> frozenset[str]:
-        return frozenset(self.tokens)
-
-
-Rule = Callable[[Reading], str | None]
-
-
-@dataclass(frozen=True)
-class Vocabulary:
-    """The words of one world's instructions.
-
-    Attributes:
-        world: how messages name the world ("RoboDesk").
-        things: what its instructions can name.
-        families: one per task.
-        summary: what it reads, one line ("grasp the towel, turn on the lamp"): refusals end with
-            it.
-        prepositions: the prepositions it knows.
-        fillers: words it reads as filler besides `FILLERS`.
-        known: words it knows that no task takes, for its rules to refuse with a reason
-            ("close", "yellow"); said and not refused by a rule, they refuse the instruction.
-        negations: words that negate besides `NEGATIONS`.
-        rules: the world's own refusals, run on the reading before matching: each returns why
-            it refuses, or None.
-    """
-
-    world: str
-    things: tuple[Thing, ...]
-    families: tuple[Family, ...]
-    summary: str
-    prepositions: tuple[str, ...] = ()
-    fillers: tuple[str, ...] = ()
-    known: tuple[str, ...] = ()
-    negations: tuple[str, ...] = ()
-    rules: tuple[Rule, ...] = ()
-
-    def __post_init__(self) -> None:
-        names = [t.name for t in self.things]
-        tasks = [f.task for f in self.families]
-        for what, listed in (("thing", names), ("task", tasks)):
-            twice = sorted({n for n in listed if listed.count(n) > 1})
-            if twice:
-                raise ValueError(f"Vocabulary {self.world}: {what} names {twice} are not unique")
-        for f in self.families:
-            unknown = [t for t in (*f.things, *f.extras) if t not in names]
-            if unknown:
-                raise ValueError(f"Vocabulary {self.world}: {f.task} names no thing {unknown}")
-            said = {p for t in self.things if t.name in f.things for p in t.adjectives}
-            missing = [p for p in f.properties if p not in said]
-            if missing:
-                raise ValueError(
-                    f"Vocabulary {self.world}: {f.task} needs properties {missing} that "
-                    "none of its things has"
-                )
-
-    @property
-    def vocabulary(self) -> frozenset[str]:
-        """Every word this vocabulary knows."""
-        phrases: list[str] = [*self.prepositions, *self.fillers, *self.known, *self.negations]
-        for t in self.things:
-            phrases += t.nouns
-            phrases += [w for said in t.adjectives.values() for w in said]
-        for f in self.families:
-            phrases += [*f.verbs, *f.needs]
-        words = {w for p in phrases for w in p.split()}
-        return frozenset(words) | FILLERS | NEGATIONS
-
-    def thing(self, name: str) -> Thing:
-        return next(t for t in self.things if t.name == name)
 
 
 def tokens(text: str, known: Iterable[str] = ()) -> list[str]:

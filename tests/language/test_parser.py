@@ -153,15 +153,3 @@ def test_unknown_words_and_the_word_check():
     check_words("put the pan in the sink", KITCHEN)
     with pytest.raises(InstructionError, match="did not understand 'gently'"):
         check_words("put the pan gently", KITCHEN)
-
-
-def test_a_vocabulary_is_checked_when_built():
-    pan = Thing("pan", nouns=("pan",))
-    with pytest.raises(ValueError, match="thing names \\['pan'\\] are not unique"):
-        Vocabulary("k", things=(pan, pan), families=(), summary="")
-    with pytest.raises(ValueError, match="task names \\['a'\\] are not unique"):
-        Vocabulary("k", (pan,), (Family("a", ("put",), ("pan",)),) * 2, summary="")
-    with pytest.raises(ValueError, match="a names no thing \\['lid'\\]"):
-        Vocabulary("k", (pan,), (Family("a", ("put",), ("lid",)),), summary="")
-    with pytest.raises(ValueError, match="needs properties \\['hot'\\]"):
-        Vocabulary("k", (pan,), (Family("a", ("put",), ("pan",), ("hot",)),), summary="")
