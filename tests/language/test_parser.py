@@ -38,6 +38,7 @@ KITCHEN = Vocabulary(
             verbs=phrases("put, place, move, pick up"),
             things=("pan", "sink"),
             prepositions=("in", "into"),
+            roles={"in": ("sink",), "into": ("sink",)},
         ),
         Family(
             "stove_on",
@@ -94,6 +95,7 @@ def test_paraphrases_parse(text, task):
         ("light the pan in the sink", "pan_to_sink is not done by 'light'"),
         ("turn on the stove in the sink", "stove_on does not act on the sink"),
         ("put the pan", "pan_to_sink would need the sink"),
+        ("put the sink in the hot pan", "pan_to_sink takes 'in' the sink, not the pan"),
         ("turn off the stove", "reads as stove_on, but stove_on takes no 'off'"),
     ],
 )
@@ -137,6 +139,8 @@ def test_tokens_normalise_case_punctuation_contractions_and_endings():
 
 
 def test_the_reading_says_what_was_named():
+    into = read("put the pan into the sink, in a hot frying pan", KITCHEN)
+    assert into.objects == {("into", "sink"), ("in", "pan")}
     r = read("switch the brown egg on, hot pan", KITCHEN)
     assert r.verbs == {"switch on"} and r.things == {"egg", "pan"}
     assert r.properties == {"brown", "hot"} and r.nouns == {"egg", "pan"}

@@ -25,5 +25,7 @@ def test_a_vocabulary_is_checked_when_built():
         Vocabulary("k", (pan,), (Family("a", ("put",), ("pan",)),) * 2, summary="")
     with pytest.raises(ValueError, match="a names no thing \\['lid'\\]"):
         Vocabulary("k", (pan,), (Family("a", ("put",), ("lid",)),), summary="")
+    with pytest.raises(ValueError, match="a names no thing \\['lid'\\]"):
+        Vocabulary("k", (pan,), (Family("a", ("put",), ("pan",), roles={"in": ("lid",)}),), "")
     with pytest.raises(ValueError, match="needs properties \\['hot'\\]"):
         Vocabulary("k", (pan,), (Family("a", ("put",), ("pan",), ("hot",)),), summary="")

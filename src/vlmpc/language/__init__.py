@@ -26,7 +26,9 @@ How an instruction is read. Case and punctuation are ignored; "n't" reads "not",
 
 A family matches when the instruction names every thing and property it needs (and one of its
 `Family.needs` words when it has some), names no other thing than those it may name, says no
-verb that is not one of its verbs, and no preposition it does not take.
+verb that is not one of its verbs, no preposition it does not take, and after a preposition
+only a thing that preposition may take in this task (`Family.roles`: what goes "into" goes into
+the bowl). Word order is otherwise free: roles are read from prepositions, not from positions.
 """
 
 from vlmpc.language.parser import PARTICLE_GAP, check_words, parse, read, tokens, unknown_words

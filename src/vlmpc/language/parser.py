@@ -68,6 +68,7 @@ def read(text: str, vocabulary: Vocabulary) -> Reading:
     things: set[str] = set()
     named: set[str] = set()
     said_verbs: set[str] = set()
+    thing_at: dict[int, str] = {}  # token index -> the thing its noun names
 
     def noun_context(i: int) -> bool:
         before = toks[i - 1] if i > 0 else ""
@@ -81,6 +82,7 @@ def read(text: str, vocabulary: Vocabulary) -> Reading:
                 claimed[i : i + len(words)] = [True] * len(words)
                 things.add(nouns[phrase])
                 named.add(nouns[phrase])
+                thing_at.update({k: nouns[phrase] for k in range(i, i + len(words))})
     # 2. verb phrases, longest first; a later word may follow within PARTICLE_GAP words
     for phrase in sorted(verbs, key=lambda p: (-len(p.split()), p)):
         head, *rest = phrase.split()
@@ -101,6 +103,7 @@ def read(text: str, vocabulary: Vocabulary) -> Reading:
         if w in noun_words:
             things.add(nouns[w])
             named.add(nouns[w])
+            thing_at[i] = nouns[w]
         if w in adjectives:
             said_properties.update(prop for _, prop in adjectives[w])
             described = {thing for thing, _ in adjectives[w]}
@@ -108,6 +111,15 @@ def read(text: str, vocabulary: Vocabulary) -> Reading:
                 things.update(described)
         if w in vocabulary.prepositions:
             said_prepositions.add(w)
+    objects: set[tuple[str, str]] = set()
+    for i, w in enumerate(toks):
+        if claimed[i] or w not in said_prepositions:
+            continue
+        j = i + 1
+        while j < len(toks) and (toks[j] in ARTICLES or toks[j] in adjectives):
+            j += 1
+        if j in thing_at:
+            objects.add((w, thing_at[j]))
     return Reading(
         text=text,
         tokens=tuple(toks),
@@ -116,6 +128,7 @@ def read(text: str, vocabulary: Vocabulary) -> Reading:
         nouns=frozenset(named),
         properties=frozenset(said_properties),
         prepositions=frozenset(said_prepositions),
+        objects=frozenset(objects),
     )
 
 
@@ -185,6 +198,11 @@ def parse(text: str, vocabulary: Vocabulary) -> str:
                 text, f"says {untaken[0]!r}, which no {v.world} task takes ({reads})"
             )
         return fits[0].task
+    # of several families named and none fitting, one that takes every thing and verb said
+    # only misreads a preposition ("wipe the towel with the water"): say that
+    whole = [f for f in named if not _foreign(f, reading)]
+    if not fits and len(whole) == 1:
+        named = whole
     several = fits if len(fits) > 1 else named
     if len(several) > 1:
         tasks = ", ".join(f.task for f in several)
@@ -235,6 +253,12 @@ def _missing(family: Family, reading: Reading) -> list[str]:
     return gaps
 
 
+def _foreign(family: Family, reading: Reading) -> bool:
+    """Whether ``reading`` names a thing or says a verb that ``family`` does not take."""
+    extra = reading.things - set(family.things) - set(family.extras)
+    return bool(extra or reading.verbs - set(family.verbs))
+
+
 def _misfit(family: Family, reading: Reading) -> str | None:
     """Why ``family`` does not take what ``reading`` says besides what it needs, or None."""
     extra = sorted(reading.things - set(family.things) - set(family.extras))
@@ -247,4 +271,10 @@ def _misfit(family: Family, reading: Reading) -> str | None:
         bad = sorted(reading.prepositions - set(family.prepositions))
         if bad:
             return f"{family.task} takes no {' or '.join(map(repr, bad))}"
+    for preposition, thing in sorted(reading.objects):
+        taken = family.roles.get(preposition)
+        if taken is not None and thing not in taken:
+            return (
+                f"{family.task} takes {preposition!r} the {' or the '.join(taken)}, not the {thing}"
+            )
     return None

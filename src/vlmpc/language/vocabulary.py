@@ -76,6 +76,9 @@ class Family:
         prepositions: the prepositions it takes; None: any the vocabulary has.
         needs: words of which it needs one said ("off", "floor": where a block goes); none: no
             such need.
+        roles: preposition -> the things it may take: ``{"into": ("bowl",)}`` says that what
+            goes "into" something goes into the bowl ("put the bowl into the banana" is
+            refused); a preposition not listed takes any thing.
     """
 
     task: str
@@ -85,6 +88,7 @@ class Family:
     extras: tuple[str, ...] = ()
     prepositions: tuple[str, ...] | None = None
     needs: tuple[str, ...] = ()
+    roles: Mapping[str, tuple[str, ...]] = field(default_factory=dict)
 
 
 @dataclass(frozen=True)
@@ -99,6 +103,8 @@ class Reading:
         nouns: the things named by a noun.
         properties: the adjective properties said ("red").
         prepositions: the prepositions said (those not taken by a verb phrase).
+        objects: (preposition, thing) for each thing said right after a preposition (articles
+            and adjectives between them skipped): ("into", "bowl").
     """
 
     text: str
@@ -108,6 +114,7 @@ class Reading:
     nouns: frozenset[str]
     properties: frozenset[str]
     prepositions: frozenset[str]
+    objects: frozenset[tuple[str, str]] = frozenset()
 
     @property
     def words(self) -> frozenset[str]:
@@ -154,7 +161,8 @@ class Vocabulary:
             if twice:
                 raise ValueError(f"Vocabulary {self.world}: {what} names {twice} are not unique")
         for f in self.families:
-            unknown = [t for t in (*f.things, *f.extras) if t not in names]
+            roles = [t for taken in f.roles.values() for t in taken]
+            unknown = [t for t in (*f.things, *f.extras, *roles) if t not in names]
             if unknown:
                 raise ValueError(f"Vocabulary {self.world}: {f.task} names no thing {unknown}")
             said = {p for t in self.things if t.name in f.things for p in t.adjectives}

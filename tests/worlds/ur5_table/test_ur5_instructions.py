@@ -202,6 +202,9 @@ REFUSALS: list[tuple[str, str]] = [
     ("put the banana in the bowl with the towel", "it matches grasp_towel, put_banana"),
     ("wipe the banana", "wipe_water would need the water"),
     ("turn the lamp on in the bowl", "turn_on_lamp does not act on the bowl"),
+    ("put the bowl in the banana", "put_banana takes 'in' the bowl, not the banana"),
+    ("drop the bowl into the banana", "put_banana takes 'into' the bowl, not the banana"),
+    ("wipe the towel with the water", "takes 'with' the towel or the gripper, not the water"),
 ]
 
 

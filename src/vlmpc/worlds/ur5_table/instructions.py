@@ -17,8 +17,9 @@ synonyms, articles and politeness ("please", "can you"), inflections and punctua
 
 Refused, each with one line: a word outside this vocabulary (named, with what the world reads),
 a negation ("don't touch the bottle": a task is one thing to do), "turn / switch … off" (the
-lamp task turns it on), two tasks at once, and an instruction that misses what its task needs
-("put the banana" names no bowl). The task names are those of
+lamp task turns it on), two tasks at once, an instruction that misses what its task needs
+("put the banana" names no bowl), and one whose roles are swapped ("put the bowl in the banana":
+what goes in goes in the bowl; "wipe the towel with the water": one wipes with the towel). The task names are those of
 `vlmpc.worlds.ur5_table.tasks.TASKS` (a test checks that they agree; this module imports nothing
 of the world, so that tasks.py can import it).
 """
@@ -34,6 +35,14 @@ _GRASPING = phrases(
     "grasp, grab, pick up, pick, lift, lift up, hold, hold up, take, take hold of, get hold of, "
     "seize, raise, grip, clutch, get, fetch, collect"
 )
+
+
+def _roles(prepositions: str, things: tuple[str, ...]) -> dict[str, tuple[str, ...]]:
+    return {p: things for p in phrases(prepositions)}
+
+
+# a hand acts "with" the gripper (or the towel, when it wipes), never with the banana
+_WITH_GRIPPER = _roles("with", ("gripper",))
 
 THINGS = (
     Thing(
@@ -74,6 +83,7 @@ FAMILIES = (
         verbs=_GRASPING,
         things=("towel",),
         extras=("table", "gripper"),
+        roles=_WITH_GRIPPER,
         prepositions=phrases("off, from, of, with, to, up, into, in, on"),
     ),
     Family(
@@ -85,6 +95,7 @@ FAMILIES = (
         ),
         things=("banana", "bowl"),
         extras=("table", "gripper"),
+        roles=_roles("in, into, inside, onto, on, to", ("bowl",)) | _WITH_GRIPPER,
         prepositions=phrases("in, into, inside, onto, on, to, from, off, of, with, over"),
     ),
     Family(
@@ -95,6 +106,7 @@ FAMILIES = (
         ),
         things=("lamp",),
         extras=("gripper", "table"),
+        roles=_WITH_GRIPPER,
         prepositions=phrases("on, to, of, with"),
     ),
     Family(
@@ -108,6 +120,7 @@ FAMILIES = (
         ),
         things=("water",),
         extras=("towel", "bottle", "table", "gripper"),
+        roles=_roles("with, using", ("towel", "gripper")),
         prepositions=phrases(
             "with, using, off, from, up, of, on, to, around, over, away, near, by"
         ),
