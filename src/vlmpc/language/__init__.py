@@ -8,7 +8,8 @@ vocabulary)` returns the one task the instruction asks for, or raises `Instructi
 
 - a word the vocabulary does not have: the message names it, and what the world reads;
 - a negation ("don't …", "never …"): a task is one thing to do;
-- a rule of the world (`Vocabulary.rules`) that refuses with its own reason;
+- a rule of the world (`Vocabulary.rules`) that refuses with its own reason, or a word the world
+  knows but no task takes (`Vocabulary.known`: "yellow" where no button is yellow);
 - more than one task matched: the message lists them (ambiguous, or two tasks at once);
 - no task matched: the message says what the nearest task still needs.
 
@@ -17,12 +18,12 @@ How an instruction is read. Case and punctuation are ignored; "n't" reads "not",
 -ed or -ing ("pressed" reads "press", "wiping" reads "wipe"). Then, with word order free:
 
 1. noun phrases of several words ("tea towel", "water bottle");
-2. verb phrases, longest first; a phrase's later words may follow within a few words ("switch the
-   lamp on", "pick the towel up");
-3. single words: nouns, adjectives (an adjective that describes one thing only names it, "tap
-   red"), prepositions and verbs. A word that is both a verb and a noun ("switch", "light",
-   "slide") is a noun after an article, an adjective or another noun ("the lamp's switch",
-   "the light"), else a verb ("switch the lamp on").
+2. verbs, longest phrase first ("pick up" before "pick"); a phrase's later words may follow
+   within `PARTICLE_GAP` words ("switch the lamp on", "pick the towel up"). A word that is both
+   a verb and a noun ("switch", "light", "slide") is a noun after an article, an adjective or
+   another noun ("the lamp's switch", "the light"), else a verb ("switch the lamp on");
+3. the other words: nouns, adjectives (an adjective that describes one thing only names it, "tap
+   red") and prepositions.
 
 A family matches when the instruction names every thing and property it needs (and one of its
 `Family.needs` words when it has some), names no other thing than those it may name, says no

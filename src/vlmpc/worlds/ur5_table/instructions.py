@@ -19,9 +19,9 @@ Refused, each with one line: a word outside this vocabulary (named, with what th
 a negation ("don't touch the bottle": a task is one thing to do), "turn / switch … off" (the
 lamp task turns it on), two tasks at once, an instruction that misses what its task needs
 ("put the banana" names no bowl), and one whose roles are swapped ("put the bowl in the banana":
-what goes in goes in the bowl; "wipe the towel with the water": one wipes with the towel). The task names are those of
-`vlmpc.worlds.ur5_table.tasks.TASKS` (a test checks that they agree; this module imports nothing
-of the world, so that tasks.py can import it).
+what goes in goes in the bowl; "wipe the towel with the water": one wipes with the towel).
+The task names are those of `vlmpc.worlds.ur5_table.tasks.TASKS` (a test checks that they
+agree; this module imports nothing of the world, so that tasks.py can import it).
 """
 
 from __future__ import annotations
