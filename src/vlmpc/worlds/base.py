@@ -218,7 +218,8 @@ class World:
         del request
 
     def task_for_instruction(self, instruction: str) -> str:
-        """The task a free instruction asks for; a ValueError saying what was not understood."""
+        """The task a free instruction asks for; a ValueError saying what was not understood
+        (a world that takes language reads it with `vlmpc.language` and its own vocabulary)."""
         raise Unsupported(f"the {self.name} world reads no instructions")
 
     # ---- simulation ---------------------------------------------------------------------
