@@ -48,7 +48,24 @@ def test_robot_errors_are_one_line(
     cam = ["--robot-host", "h", "--camera", f"opencv:{video_file}", "--dry-run"]
     cases = [
         (["run", "--robot", "ur9", *out], "--robot must be one of"),
-        (["run", "--robot", "ur", *cam, "--instruction", "turn on the lamp", *out], "oracle reads"),
+        (
+            ["run", "--robot", "ur", *cam, "--instruction", "turn on the lamp", *out],
+            "a robot has not",
+        ),
+        (
+            [
+                "run",
+                "--robot",
+                "ur",
+                *cam,
+                "--vlm",
+                "oracle",
+                "--instruction",
+                "turn on the lamp",
+                *out,
+            ],
+            "oracle reads",
+        ),
         (["run", "--env", "toy", "--camera", "opencv:0", *out], "--camera needs --robot"),
     ]
     for argv, message in cases:
