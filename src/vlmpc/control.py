@@ -16,14 +16,19 @@ stop (``info["safety_stop"]``) ends the episode with stop reason "safety_stop", 
 SIGTERM that the safety layer turned into `vlmpc.robots.base.StopSignal` (the robot already
 stopped and disconnected) with "interrupted", so that the record of the steps so far is kept.
 The planner's errors (e.g. every sample invalid) propagate.
+
+Observers (`StepObserver`, e.g. the live viewer `vlmpc.view`) see the episode as it happens:
+``on_reset`` with the first observation, ``on_plan`` with each plan BEFORE its action is sent
+(on a robot, the person at the emergency stop sees the plan before the arm moves), and
+``on_step`` with each record and the observation after it.
 """
 
 from __future__ import annotations
 
 import time
-from collections.abc import Callable
+from collections.abc import Callable, Sequence
 from dataclasses import dataclass, field
-from typing import Any, Literal
+from typing import Any, Literal, Protocol
 
 import numpy as np
 
@@ -33,7 +38,7 @@ from vlmpc.types import Observation, PlanResult, Task
 from vlmpc.vlm.base import VLM
 from vlmpc.worlds.env import Env
 
-__all__ = ["EpisodeResult", "StepRecord", "run_episode"]
+__all__ = ["EpisodeResult", "StepObserver", "StepRecord", "run_episode"]
 
 StopReason = Literal["success", "max_steps", "vlm_done", "world_done", "safety_stop", "interrupted"]
 
@@ -68,6 +73,25 @@ class StepRecord:
     plan: PlanResult | None = None
     applied: np.ndarray | None = None
     interventions: list[dict[str, Any]] = field(default_factory=list)
+
+
+class StepObserver(Protocol):
+    """What the episode loop tells an observer (a viewer, a logger), in this order per step.
+
+    Observers only look: they must not change the observation, the plan or the record.
+    """
+
+    def on_reset(self, obs: Observation, task: Task) -> None:
+        """The observation after ``env.reset`` (before the zero-action step)."""
+        ...
+
+    def on_plan(self, step: int, obs: Observation, plan: PlanResult) -> None:
+        """The plan of env step ``step`` from ``obs``, before its action is sent."""
+        ...
+
+    def on_step(self, record: StepRecord, obs: Observation) -> None:
+        """The record of a finished env step and the observation it led to."""
+        ...
 
 
 @dataclass
@@ -112,6 +136,7 @@ def run_episode(
     stop_on_success: bool = True,
     stop_on_done: bool = True,
     keep_plans: bool = False,
+    observers: Sequence[StepObserver] = (),
 ) -> EpisodeResult:
     """Runs one episode.
 
@@ -129,23 +154,28 @@ def run_episode(
         stop_on_success: stop at the first successful state (False runs to the limit).
         stop_on_done: stop when φ_s says the task is done.
         keep_plans: keep every PlanResult in the records (memory: N·T·A floats per step).
+        observers: told of the reset, each plan before it is executed, and each step.
     """
     if max_steps < 1:
         raise ValueError(f"max_steps must be >= 1, got {max_steps}")
     rng = rng if rng is not None else np.random.default_rng()
     space = env.action_space
     obs = env.reset(seed=seed, state=state)
+    for observer in observers:
+        observer.on_reset(obs, task)
     records: list[StepRecord] = []
     first_success: int | None = None
     past = np.zeros((2, space.dim))  # a_{t-1}, a_t
 
-    def record(rec: StepRecord) -> None:
+    def record(rec: StepRecord, after: Observation) -> None:
         nonlocal first_success
         records.append(rec)
         if rec.success and first_success is None:
             first_success = rec.step
         if on_step is not None:
             on_step(rec)
+        for observer in observers:
+            observer.on_step(rec, after)
 
     reason: StopReason = "max_steps"
     detail: str | None = None
@@ -163,7 +193,8 @@ def run_episode(
                     outcome.success,
                     {"env": time.perf_counter() - start},
                     **_robot_fields(outcome.info),
-                )
+                ),
+                obs,
             )
             detail = outcome.info.get("safety_stop")
         prev_image = obs.image
@@ -179,6 +210,8 @@ def run_episode(
             if done and stop_on_done:
                 reason = "vlm_done"
                 break
+            for observer in observers:
+                observer.on_plan(len(records), obs, plan)
             start = time.perf_counter()
             outcome = env.step(plan.action)
             env_s = time.perf_counter() - start
@@ -197,7 +230,8 @@ def run_episode(
                     w_pixel=plan.w_pixel,
                     plan=plan if keep_plans else None,
                     **_robot_fields(outcome.info),
-                )
+                ),
+                obs,
             )
             detail = outcome.info.get("safety_stop")
             if outcome.info.get("done") and first_success is None and detail is None:

@@ -291,6 +291,7 @@ class VLMPCPlanner:
             notes=notes + [f"VLM fallback {f}" for f in fallbacks],
             done=bool(proposal.done),
             localization=loc,
+            direction=proposal,
             cost_terms={
                 "attraction": breakdown.attraction,
                 "repulsion": breakdown.repulsion,

@@ -375,6 +375,7 @@ class PlanResult:
         fallbacks: the VLM replies of this step that were fallbacks, as "question: reason".
         localization: the φ_C reply of this step (boxes in pixels of O_t), or None when φ_C
             was not asked.
+        direction: the φ_s reply of this step, or None when φ_s was not asked.
     """
 
     action: np.ndarray
@@ -396,3 +397,4 @@ class PlanResult:
     cost_terms: dict[str, np.ndarray] = field(default_factory=dict)
     fallbacks: list[str] = field(default_factory=list)
     localization: Localization | None = None
+    direction: DirectionProposal | None = None

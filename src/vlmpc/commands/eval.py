@@ -13,6 +13,7 @@ Examples::
     vlmpc eval --suite toy --tasks all --instances 3 --samples 8 --horizon 3 --out runs/toy
     vlmpc eval --suite board --tasks all --instances 50 --predictor simulator --out runs/board
     vlmpc eval --tasks all --appearance-suite tablecloth3 --out runs/tablecloth   # paper §V-B
+    vlmpc eval --tasks push_red --instances 2 --view web --out runs/watch  # needs vlmpc[view]
 
 ``--appearance-suite tablecloth3`` is the paper's protocol of three tablecloths changed every 10
 trials: instance j runs on colour (j // 10) mod 3 of `vlmpc.appearance.TABLECLOTH3` (sand, navy,
@@ -22,6 +23,8 @@ A suite is a registered world and takes its defaults (goal kind, preset, episode
 block board, for instance, runs language instructions only, so vp2-mppi and vlmpc-pd (which need
 a goal image) are refused there. The options shared with `vlmpc run` (`RunOptions`, including
 ``--config FILE`` and ``--planner.<dotted>``) have the same names and defaults in both.
+``--view`` (one worker only) streams every episode to Rerun as its own recording (`vlmpc.view`;
+a FILE.rrd target writes FILE-<method>-<task>-seed<S>-inst<J>.rrd per episode).
 """
 
 from __future__ import annotations
@@ -113,7 +116,7 @@ def run(args: argparse.Namespace) -> int:
     import sys
 
     from vlmpc.atomic import check_writable_dir
-    from vlmpc.evaluation.runner import Job, run_eval
+    from vlmpc.evaluation.runner import Job, execute_job, run_eval
 
     config = eval_config(args)
     check_writable_dir(args.out, "--out")
@@ -125,7 +128,22 @@ def run(args: argparse.Namespace) -> int:
             f"{job.name}: {mark} in {summary['steps']} steps, {summary['wall_s']:.1f} s", flush=True
         )
 
-    progress = run_eval(args.out, config, command, on_done=on_done)
+    viewer = None
+    runner = execute_job
+    if config.view is not None:
+        from functools import partial
+
+        from vlmpc.view.cli import open_viewer
+
+        viewer = open_viewer(config.view, "vlmpc eval", several=True)
+        if viewer is None:
+            return 2
+        runner = partial(execute_job, observe=lambda episode: [viewer.logger(episode)])
+    try:
+        progress = run_eval(args.out, config, command, on_done=on_done, runner=runner)
+    finally:
+        if viewer is not None:
+            viewer.close()
     for job, error in progress.failed:
         print(f"{job.name}: ERROR {error}", file=sys.stderr)
     print(
@@ -133,4 +151,6 @@ def run(args: argparse.Namespace) -> int:
         f"{len(progress.failed)} failed, of {progress.total}; "
         f"`vlmpc report {shlex.quote(args.out)}`"
     )
+    if viewer is not None:
+        viewer.wait()
     return 1 if progress.failed else 0

@@ -73,8 +73,9 @@ def add_dataclass_flags(
             "default": _UNSET,
             "help": f"{f.metadata.get('help', '')} (default: {shown})",
         }
-        if "choices" in f.metadata:
-            kwargs["choices"] = f.metadata["choices"]
+        for key in ("choices", "nargs", "const", "metavar"):  # a flag that may stand alone
+            if key in f.metadata:
+                kwargs[key] = f.metadata[key]
         parser.add_argument(flag_of(f), **kwargs)
 
 

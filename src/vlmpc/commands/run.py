@@ -22,6 +22,9 @@ parameter of the planner preset (see `vlmpc.config`). Examples::
     vlmpc run --env board --instruction "push the red moon to the top left corner" \
         --predictor dmvfn --checkpoint checkpoints/board-adapt --out runs/board-moon
     vlmpc run --task push_red --table-rgb 0.1,0.15,0.4 --light-scale 0.3 --out runs/dark
+    vlmpc run --task push_red --view                # watch each step in Rerun (vlmpc[view])
+    vlmpc run --task push_red --view web            # the web viewer on localhost:9090
+    vlmpc run --task push_red --view runs/push_red.rrd   # record for `rerun FILE.rrd` later
 
 ``--table-rgb R,G,B`` and ``--light-scale X`` set the look (`vlmpc.appearance`; RoboDesk's desk
 and lights, the board's table around the board and its lights; other worlds refuse them). The
@@ -29,6 +32,11 @@ goal image is re-rendered from the instance's goal state in the episode's look u
 ``--goal-look file`` keeps the goal file's image (then a look that differs is warned about, in
 one line, and recorded); episode.json records ``appearance``, ``goal_appearance`` and
 ``goal_rerendered``.
+
+``--view`` streams each step to Rerun (`vlmpc.view`): the camera frame and the goal, the VLM's
+replies, the predicted frames of the cheapest candidates with their tracked boxes, the costs,
+the chosen sequence, the action (logged before it is sent) and the latency per stage. Without
+the ``view`` extra it prints how to install it and exits 2.
 
 On a robot (``--robot ur --robot-host HOST --camera SPEC``) the ``--robot-*`` flags are the
 fields of the chosen robot's config (`vlmpc.robots.ur.config.URConfig`: host, gripper wiring,
@@ -129,7 +137,9 @@ def _robot_episode(args: argparse.Namespace, figures: bool) -> tuple[Any, Any]:
 SAFETY_STOP_EXIT = 3  # the exit status of a run that a safety stop ended
 
 
-def _run_robot(args: argparse.Namespace, out: Path, figures: bool) -> tuple[Any, Any] | int:
+def _run_robot(
+    args: argparse.Namespace, out: Path, figures: bool, viewer: Any = None
+) -> tuple[Any, Any] | int:
     """The robot's episode played; an int is the exit status of a run that ended early."""
     from vlmpc.evaluation.record import play
     from vlmpc.robots.base import RobotError, SafetyStop
@@ -142,7 +152,7 @@ def _run_robot(args: argparse.Namespace, out: Path, figures: bool) -> tuple[Any,
         print(f"vlmpc run: error: --robot {args.robot}: {err}", file=sys.stderr)
         return 2
     try:
-        summary = play(episode, out, figures=figures)
+        summary = play(episode, out, figures=figures, observers=_observers(viewer, episode))
     except SafetyStop as stop:  # before the first step: nothing was sent, nothing to record
         print(f"vlmpc run: {stop}: the robot was stopped before its first step", file=sys.stderr)
         return SAFETY_STOP_EXIT
@@ -166,21 +176,41 @@ def _run_robot(args: argparse.Namespace, out: Path, figures: bool) -> tuple[Any,
     return episode, summary
 
 
+def _observers(viewer: Any, episode: Any) -> list[Any]:
+    """The viewer's step observer of ``episode`` (``--view``), or none."""
+    return [] if viewer is None else [viewer.logger(episode)]
+
+
 def run(args: argparse.Namespace) -> int:
     from vlmpc.atomic import output_dir
 
-    # checked before the episode is built; removed again if the run fails before writing to it
-    with output_dir(args.out, "--out") as out:
-        return _run(args, out)
+    viewer = None
+    view = collect_options(args, EpisodeConfig).get("view")
+    if view is not None:  # before anything is built: a missing extra is one line, exit 2
+        from vlmpc.view.cli import open_viewer
+
+        viewer = open_viewer(str(view), "vlmpc run")
+        if viewer is None:
+            return 2
+    try:
+        # checked before the episode is built; removed again if the run fails before writing
+        with output_dir(args.out, "--out") as out:
+            status = _run(args, out, viewer)
+    finally:
+        if viewer is not None:
+            viewer.close()
+    if viewer is not None and status == 0:
+        viewer.wait()
+    return status
 
 
-def _run(args: argparse.Namespace, out: Path) -> int:
+def _run(args: argparse.Namespace, out: Path, viewer: Any = None) -> int:
     from vlmpc.evaluation.compose import build_episode
     from vlmpc.evaluation.record import play
 
     figures = not args.no_figures
     if args.robot is not None:
-        played = _run_robot(args, out, figures)
+        played = _run_robot(args, out, figures, viewer)
         if isinstance(played, int):
             return played
         episode, summary = played
@@ -197,7 +227,7 @@ def _run(args: argparse.Namespace, out: Path) -> int:
             fields = " ".join(f"{k}={v}" for k, v in parsed.items() if v is not None)
             print(f"--instruction {config.instruction!r} read as: {fields}")
         try:
-            summary = play(episode, out, figures=figures)
+            summary = play(episode, out, figures=figures, observers=_observers(viewer, episode))
         finally:
             episode.close()
     d = episode.description

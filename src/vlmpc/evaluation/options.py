@@ -78,6 +78,9 @@ class RunOptions:
         goal_look: "run" re-renders goal images in the episode's look from the stored goal
             states where the world can (else warns); "file" keeps the goal file's images (and
             warns when their look is not the episode's).
+        view: stream each step to Rerun (`vlmpc.view`): "native" (the viewer; what ``--view``
+            alone means), "web" (the web viewer on localhost) or a FILE.rrd to record to; None =
+            no viewer. How a run is watched, not what it is: a resumed `vlmpc eval` may change it.
         planner: dotted overrides of the planner config, e.g. {"sampling.sigma": [0.3]}.
     """
 
@@ -117,6 +120,16 @@ class RunOptions:
     goal_look: str = field(
         default="run",
         metadata=_opt("run: re-render goal images in the run's look; file: keep them"),
+    )
+    view: str | None = field(
+        default=None,
+        metadata=_opt(
+            "watch each step in Rerun: alone = the native viewer; web; or FILE.rrd "
+            "(needs vlmpc[view])",
+            nargs="?",
+            const="native",
+            metavar="native|web|FILE.rrd",
+        ),
     )
     planner: Mapping[str, Any] = field(
         default_factory=dict, metadata=_opt("planner overrides", cli=False)
@@ -165,6 +178,10 @@ def resolve_options(options: RunOptions, spec: World, methods: tuple[str, ...]) 
         if value is not None and value < 1:
             raise ValueError(f"{flag_for(name)} must be >= 1 or unset, got {value}")
     _resolve_look(options, spec)
+    if options.view is not None:
+        from vlmpc.view.target import parse_target
+
+        parse_target(str(options.view))  # one line naming --view and its three forms
     if not isinstance(options.planner, Mapping):
         raise ValueError(f"planner overrides must be a mapping, got {options.planner!r}")
     # fails early, naming a bad key or value; the record keeps the validated values

@@ -36,12 +36,13 @@ import dataclasses
 import hashlib
 import json
 import time
+from collections.abc import Sequence
 from pathlib import Path
 from typing import Any
 
 import numpy as np
 
-from vlmpc.control import EpisodeResult, StepRecord, run_episode
+from vlmpc.control import EpisodeResult, StepObserver, StepRecord, run_episode
 from vlmpc.evaluation.compose import Episode
 from vlmpc.evaluation.video import write_video
 from vlmpc.evaluation.viz import annotate_observation, localization_pairs, plan_figure, write_png
@@ -301,6 +302,7 @@ def play(
     plans: bool = True,
     fps: float = 2.0,
     scale: int = 4,
+    observers: Sequence[StepObserver] = (),
 ) -> dict[str, Any]:
     """Runs the episode; returns its summary and, with ``out_dir``, writes the files above.
 
@@ -311,6 +313,7 @@ def play(
         plans: keep each step's PlanResult (without videos) in the records.
         fps: frames per second of the episode video.
         scale: upscaling of the video frames.
+        observers: see each step as it happens (`vlmpc.control.StepObserver`; the viewer).
     """
     cfg = episode.config
     out = Path(out_dir) if out_dir is not None else None
@@ -334,6 +337,7 @@ def play(
         state=episode.reset_state,
         on_step=recorder,
         keep_plans=plans or out is not None,  # the video draws each step's φ_C boxes
+        observers=observers,
     )
     summary = _summary(episode, result, recorder, time.perf_counter() - start)
     if out is not None:

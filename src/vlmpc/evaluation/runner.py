@@ -75,7 +75,15 @@ __all__ = [
 
 EVAL_VERSION = 1
 # Fields that only say how a run executes; they may change between a run and its resumption.
-EXECUTION_FIELDS = ("workers", "ray_address", "vlm_concurrency", "threads", "device", "vlm_log")
+EXECUTION_FIELDS = (
+    "workers",
+    "ray_address",
+    "vlm_concurrency",
+    "threads",
+    "device",
+    "vlm_log",
+    "view",
+)
 
 
 @dataclass(frozen=True)
@@ -138,6 +146,12 @@ class EvalConfig(RunOptions):
             value = getattr(self, name)
             if value < low:
                 raise ValueError(f"--{name.replace('_', '-')} must be >= {low}, got {value}")
+        if self.view is not None and (self.workers > 1 or self.ray_address is not None):
+            raise ValueError(
+                "--view shows the episodes of one worker: use --workers 1 without "
+                f"--ray-address (got --workers {self.workers}"
+                + (f" --ray-address {self.ray_address})" if self.ray_address else ")")
+            )
 
     def episode_fields(self) -> dict[str, Any]:
         """The fields that define the episodes (what a resumed run must share)."""
@@ -268,8 +282,17 @@ def _episode_config(config: EvalConfig, job: Job, run_dir: Path) -> dict[str, An
     }
 
 
-def execute_job(spec: JobSpec, slots: int = 4) -> dict[str, Any]:
-    """Runs one episode (in whatever process calls it) and returns its summary."""
+def execute_job(
+    spec: JobSpec, slots: int = 4, observe: Callable[[Any], Sequence[Any]] | None = None
+) -> dict[str, Any]:
+    """Runs one episode (in whatever process calls it) and returns its summary.
+
+    Args:
+        spec: the job.
+        slots: the cap on concurrent VLM calls.
+        observe: the `vlmpc.control.StepObserver`s of a built episode (the viewer of
+            ``--view``, in the driver's process), or None.
+    """
     from vlmpc.evaluation.compose import EpisodeConfig, build_episode
     from vlmpc.evaluation.record import play
 
@@ -278,7 +301,8 @@ def execute_job(spec: JobSpec, slots: int = 4) -> dict[str, Any]:
     limiter = FileSemaphore(Path(spec.run_dir) / "vlm_slots", slots) if network else None
     episode = build_episode(config, vlm_limiter=limiter)
     try:
-        summary = play(episode, None, figures=False, plans=False)
+        observers = observe(episode) if observe is not None else ()
+        summary = play(episode, None, figures=False, plans=False, observers=observers)
     finally:
         episode.close()
     summary["worker"] = {"host": platform.node(), "pid": os.getpid()}
