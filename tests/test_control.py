@@ -147,3 +147,50 @@ def test_the_world_can_end_an_episode_and_the_record_says_why() -> None:
     result = run_episode(env, planner, task, max_steps=10, rng=np.random.default_rng(0))
     assert result.stop_reason == "world_done" and result.steps == 2 and not result.success
     assert "the world went unstable" in result.records[-1].notes
+
+
+class _OrderedEnv(ToyPointEnv):
+    """The toy env that writes each step into a shared event list."""
+
+    def __init__(self, events: list[tuple]) -> None:  # type: ignore[type-arg]
+        super().__init__()
+        self.events = events
+
+    def step(self, action: np.ndarray):  # type: ignore[no-untyped-def]
+        self.events.append(("env.step", action.tolist()))
+        return super().step(action)
+
+
+@dataclass
+class _Observer:
+    """A StepObserver that writes what it is told into the shared event list."""
+
+    events: list[tuple]  # type: ignore[type-arg]
+
+    def on_reset(self, obs: Observation, task: Task) -> None:
+        self.events.append(("reset", obs.step))
+
+    def on_plan(self, step: int, obs: Observation, plan: PlanResult) -> None:
+        self.events.append(("plan", step, plan.action.tolist()))
+
+    def on_step(self, record: StepRecord, obs: Observation) -> None:
+        self.events.append(("step", record.step, obs.step))
+
+
+def test_observers_see_each_plan_before_its_action_is_sent() -> None:
+    events: list[tuple] = []  # type: ignore[type-arg]
+    env = _OrderedEnv(events)
+    _, state = _env()
+    planner = _Planner(np.array([1.0, 0.0]))
+    run_episode(env, planner, TASK, None, 3, state=state, observers=[_Observer(events)])
+    assert events == [
+        ("reset", 0),
+        ("env.step", [0.0, 0.0]),
+        ("step", 0, 1),
+        ("plan", 1, [1.0, 0.0]),  # before env.step: a dry run's viewer shows it first
+        ("env.step", [1.0, 0.0]),
+        ("step", 1, 2),
+        ("plan", 2, [1.0, 0.0]),
+        ("env.step", [1.0, 0.0]),
+        ("step", 2, 3),
+    ]

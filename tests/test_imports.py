@@ -40,6 +40,7 @@ LAYERS: dict[str, int] = {
     "control": 4,
     "evaluation": 5,
     "commands": 6,
+    "view": 6,  # the live viewer: on top of the loop and the episode recording, beside commands
     "cli": 7,
     "__main__": 8,
 }

@@ -5,6 +5,7 @@ Examples::
     vlmpc run --task push_red --predictor dmvfn --out runs/push_red   # one VLMPC episode
     vlmpc eval --tasks all --instances 30 --method vlmpc --out runs/eval
     vlmpc report runs/eval
+    vlmpc view runs/push_red                                           # Rerun (vlmpc[view])
     vlmpc goals --out goals/robodesk                                   # VP² task instances
     vlmpc collect --out data/robodesk --episodes 600 --workers 2
     vlmpc train --data data/robodesk --out checkpoints/robodesk --minutes 40
@@ -35,6 +36,7 @@ COMMANDS: dict[str, str] = {
     "eval": "run a benchmark suite (resumable)",
     "report": "tables and plots from an eval run directory",
     "replay": "re-execute a recorded episode; report the first step where it diverges",
+    "view": "open a recorded run or episode in the Rerun viewer (needs vlmpc[view])",
     "bench": "benchmarks: env, predictor, planner",
     "import": "convert a public robot dataset (LeRobot layout) into a training store",
 }

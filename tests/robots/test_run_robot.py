@@ -70,3 +70,23 @@ def test_a_goal_image_of_another_size_is_resized_and_recorded(
     record = json.loads((tmp_path / "out" / "episode.json").read_text())
     assert record["goal_resized_from"] == [48, 80]
     assert record["goal_resized_to"] == [64, 64]
+
+
+def test_dry_run_view_records_each_planned_action(
+    fake_rtde: FakeRTDE, video_file: Path, tmp_path: Path
+) -> None:
+    pytest.importorskip("rerun")
+    from rerun.chunk import RrdReader
+
+    rrd = tmp_path / "dry.rrd"
+    args = _run(tmp_path, video_file, "--instruction", "put the banana in the bowl", "--dry-run")
+    assert main([*args, "--view", str(rrd)]) == 0
+    assert not any(c[0] in ("moveL", "servoL", "speedL") for c in fake_rtde.commands)
+    steps: dict[str, list[int]] = {}
+    for chunk in RrdReader(rrd).stream():
+        if chunk.entity_path in ("/action/planned/dx", "/action/sent/dx", "/camera"):
+            values = chunk.to_record_batch().column("step").to_pylist()
+            steps.setdefault(chunk.entity_path, []).extend(values)
+    assert sorted(steps["/action/planned/dx"]) == [1, 2]  # each plan, logged before it is sent
+    assert sorted(steps["/action/sent/dx"]) == [0, 1, 2]
+    assert sorted(steps["/camera"]) == [0, 1, 2, 3]

@@ -81,6 +81,7 @@ class RunOptions:
         view: stream each step to Rerun (`vlmpc.view`): "native" (the viewer; what ``--view``
             alone means), "web" (the web viewer on localhost) or a FILE.rrd to record to; None =
             no viewer. How a run is watched, not what it is: a resumed `vlmpc eval` may change it.
+            The commands check it when they open the viewer (`vlmpc.view.target.parse_target`).
         planner: dotted overrides of the planner config, e.g. {"sampling.sigma": [0.3]}.
     """
 
@@ -178,10 +179,6 @@ def resolve_options(options: RunOptions, spec: World, methods: tuple[str, ...]) 
         if value is not None and value < 1:
             raise ValueError(f"{flag_for(name)} must be >= 1 or unset, got {value}")
     _resolve_look(options, spec)
-    if options.view is not None:
-        from vlmpc.view.target import parse_target
-
-        parse_target(str(options.view))  # one line naming --view and its three forms
     if not isinstance(options.planner, Mapping):
         raise ValueError(f"planner overrides must be a mapping, got {options.planner!r}")
     # fails early, naming a bad key or value; the record keeps the validated values

@@ -27,7 +27,14 @@ import numpy as np
 from vlmpc.evaluation.record import SUMMARY_VERSION, state_hash
 from vlmpc.vlm.factory import reads_boxes
 
-__all__ = ["ReplayError", "ReplayResult", "load_record", "replay_file", "replay_record"]
+__all__ = [
+    "ReplayError",
+    "ReplayResult",
+    "load_record",
+    "replay_file",
+    "replay_observations",
+    "replay_record",
+]
 
 
 class ReplayError(ValueError):
@@ -256,3 +263,27 @@ def replay_file(
     """`replay_record` of the episode summary in ``path`` (see `load_record`)."""
     where, record = load_record(path)
     return replay_record(record, goals_dir, rounded=rounded, where=where)
+
+
+def replay_observations(
+    record: dict[str, Any], goals_dir: str | None = None, *, where: Path | str = "the record"
+) -> tuple[list[Any], Any]:
+    """The observations of a recorded episode, re-executed in its rebuilt world (what
+    `vlmpc view` shows): the reset observation, then one per recorded step.
+
+    The exact actions where the record has them, else the rounded ones.
+
+    Returns:
+        the `vlmpc.types.Observation`s (steps + 1) and the rebuilt instance's `Task`.
+    """
+    where = Path(where)
+    rounded = not all("action_exact" in r for r in record["records"])
+    actions = _actions(record, rounded, where)
+    built = _build(record, goals_dir, where)
+    env = built.env
+    try:
+        observations = [env.reset(state=built.start)]
+        observations += [env.step(action).observation for action in actions]
+    finally:
+        env.close()
+    return observations, built.task

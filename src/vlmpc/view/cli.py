@@ -14,7 +14,7 @@ __all__ = ["open_viewer"]
 
 
 def open_viewer(
-    spec: str, command: str, *, several: bool = False, flag: str = "--view"
+    spec: str, command: str, *, several: bool = False, flag: str = "--view", figure: bool = False
 ) -> Viewer | None:
     """The `Viewer` of a ``--view`` value, or None after printing the install hint (no
     rerun-sdk).
@@ -24,10 +24,11 @@ def open_viewer(
         command: the command's name, for the message ("vlmpc run").
         several: more than one episode will be shown (`Viewer`).
         flag: the option's name, for the message.
+        figure: the layout shows recorded runs' per-step PNGs (`Viewer`).
     """
     target = parse_target(spec, flag)
     try:
-        return Viewer(target, several=several)
+        return Viewer(target, several=several, figure=figure)
     except MissingExtra:
         print(
             f"{command}: error: {flag} needs Rerun, an optional extra: {INSTALL_HINT}",

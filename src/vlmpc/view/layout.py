@@ -14,8 +14,9 @@ from vlmpc.view import require_rerun
 __all__ = ["blueprint"]
 
 
-def blueprint(top_k: int) -> Any:
-    """The layout for ``top_k`` candidates (a `rerun.blueprint.Blueprint`)."""
+def blueprint(top_k: int, figure: bool = False) -> Any:
+    """The layout for ``top_k`` candidates (a `rerun.blueprint.Blueprint`); with ``figure`` a
+    view of ``plan/figure`` too (the per-step PNG of a recorded `vlmpc run`)."""
     require_rerun()
     import rerun.blueprint as rrb
 

@@ -43,6 +43,8 @@ def parse_target(text: str, flag: str = "--view") -> ViewTarget:
         return ViewTarget(value)  # type: ignore[arg-type]
     if value.endswith(".rrd") and len(value) > len(".rrd"):
         return ViewTarget("file", Path(value))
+    if flag != "--view":  # an option that takes only a file (`vlmpc view --out`)
+        raise ValueError(f"{flag} must be a FILE.rrd path, got {text!r}")
     raise ValueError(
         f"{flag} must be 'native' (the default when given alone), 'web' or a FILE.rrd path, "
         f"got {text!r}"

@@ -33,16 +33,23 @@ class Viewer:
         echo: prints where to look (the web viewer's address); None prints nothing.
         several: more than one episode will be opened (a file target then writes one file per
             episode, `ViewTarget.for_episode`).
+        figure: the layout shows ``plan/figure`` (recorded runs' per-step PNGs).
     """
 
     def __init__(
-        self, target: ViewTarget, top_k: int = 3, echo: Any = print, several: bool = False
+        self,
+        target: ViewTarget,
+        top_k: int = 3,
+        echo: Any = print,
+        several: bool = False,
+        figure: bool = False,
     ) -> None:
         self.rr = require_rerun()  # fails first, naming the extra
         self.target = target
         self.top_k = top_k
         self.echo = echo
         self.several = several
+        self.figure = figure
         self.url: str | None = None  # the gRPC server of a web target, once started
         self.streams: list[Any] = []
 
@@ -51,7 +58,7 @@ class Viewer:
         rr = self.rr
         stream = rr.RecordingStream("vlmpc", recording_id=name)
         stream.send_recording_name(name)
-        layout = blueprint(self.top_k)
+        layout = blueprint(self.top_k, self.figure)
         target = self.target.for_episode(name) if self.several else self.target
         if target.kind == "file":
             assert target.path is not None
