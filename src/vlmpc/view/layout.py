@@ -2,7 +2,8 @@
 
 Left: the camera frame with φ_C's boxes, the goal. Middle: the predicted frames of the top-k
 candidates (cheapest first) with their tracked boxes. Right: the VLM's replies and the costs as
-text, the total cost of every candidate, the actions, the latency per stage.
+text, the total cost of every candidate, the actions, the latency per stage. The time panel
+starts on the ``step`` timeline.
 """
 
 from __future__ import annotations
@@ -36,8 +37,11 @@ def blueprint(top_k: int, figure: bool = False) -> Any:
                 rrb.TimeSeriesView(origin="action", name="actions"),
                 rrb.TimeSeriesView(origin="latency", name="seconds per stage"),
                 rrb.TextLogView(origin="log", name="notes"),
+                row_shares=[4, 2, 2, 2, 1],
             ),
             column_shares=[1, 2, 2],
         ),
-        collapse_panels=True,
+        rrb.BlueprintPanel(state="collapsed"),
+        rrb.SelectionPanel(state="collapsed"),
+        rrb.TimePanel(timeline="step", state="collapsed"),  # scrub the steps; one line high
     )

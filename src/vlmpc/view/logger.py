@@ -200,35 +200,35 @@ class RerunStepLogger:
 
 
 def _summary(plan: PlanResult, top: list[int], pairs: list[tuple[str, Any]]) -> str:
-    """The step's VLM replies and the top-k candidates' costs as markdown."""
-    lines: list[str] = []
+    """The step's VLM replies and the top-k candidates' costs as markdown (one paragraph each)."""
+    parts: list[str] = []
     d = plan.direction
     if d is not None:
         signs = ", ".join(f"{axis} {s:+d}" for axis, s in d.signs.items())
-        lines.append(
-            f"**φ_s** {signs}" + (f"; gripper {d.gripper}" if d.gripper is not None else "")
+        grip = f"; gripper {d.gripper}" if d.gripper is not None else ""
+        parts.append(
+            f"**φ_s** {signs}{grip}; target {d.target or '-'}; done {d.done}"
+            + _fallback(d.fallback)
         )
-        lines.append(f"target {d.target or '-'}; done {d.done}" + _fallback(d.fallback))
     if plan.localization is not None:
         boxes = "; ".join(
             f"{name} [{', '.join(f'{v:.0f}' for v in box.as_array())}]" for name, box in pairs
         )
-        lines.append(f"**φ_C** {boxes or 'no boxes'}" + _fallback(plan.localization.fallback))
-    lines.append(f"**w_D** {plan.w_pixel:g}")
-    lines.append("")
-    lines.append("| rank | n | C | C_P | C_VLM |")
-    lines.append("|---|---|---|---|---|")
+        parts.append(f"**φ_C** {boxes or 'no boxes'}" + _fallback(plan.localization.fallback))
+    parts.append(f"**φ_D** w_D = {plan.w_pixel:g}")
+    rows = ["| rank | n | C | C_P | C_VLM |", "|---|---|---|---|---|"]
     for rank, n in enumerate(top):
-        lines.append(
+        rows.append(
             f"| {rank}{' (chosen)' if n == plan.chosen else ''} | {n} | "
             f"{_fmt(plan.total_cost[n])} | {_fmt(plan.pixel_cost[n])} | "
             f"{_fmt(plan.knowledge_cost[n])} |"
         )
+    parts.append("\n".join(rows))
     valid = int(np.count_nonzero(plan.valid))
-    lines.append("")
-    lines.append(f"{valid} of {plan.samples.shape[0]} candidates valid")
-    lines.extend(f"- {note}" for note in plan.notes)
-    return "\n".join(lines)
+    parts.append(f"{valid} of {plan.samples.shape[0]} candidates valid")
+    if plan.notes:
+        parts.append("\n".join(f"- {note}" for note in plan.notes))
+    return "\n\n".join(parts)
 
 
 def _fallback(reason: str | None) -> str:
