@@ -74,3 +74,36 @@ def test_the_top_candidates_are_the_chosen_then_the_cheapest() -> None:
     )  # fmt: skip
     assert top_candidates(plan, 3) == [2, 3, 0]  # the invalid cheap one (n = 4) is left out
     assert top_candidates(plan, 1) == [2]
+
+
+def _free_port() -> int:
+    import socket
+
+    with socket.socket() as s:
+        s.bind(("127.0.0.1", 0))
+        return int(s.getsockname()[1])
+
+
+def test_a_web_target_serves_the_viewer_page_and_the_recording() -> None:
+    import urllib.request
+
+    from vlmpc.evaluation.compose import EpisodeConfig, build_episode
+    from vlmpc.evaluation.record import play
+    from vlmpc.view.target import ViewTarget
+    from vlmpc.view.viewer import Viewer
+
+    said: list[str] = []
+    viewer = Viewer(
+        ViewTarget("web"), echo=said.append, web_port=_free_port(), grpc_port=_free_port()
+    )
+    config = EpisodeConfig(env="toy", task="avoid", num_samples=4, horizon=2, max_steps=2)
+    episode = build_episode(config)
+    try:
+        play(episode, None, figures=False, observers=[viewer.logger(episode)])
+    finally:
+        episode.close()
+        viewer.close()
+    assert viewer.url is not None and viewer.url.startswith("rerun+http://")
+    assert said == [f"--view web: the viewer is at {viewer.page}"]
+    with urllib.request.urlopen(viewer.page, timeout=10) as page:
+        assert page.status == 200 and b"rerun" in page.read().lower()

@@ -66,7 +66,7 @@ def add_dataclass_flags(
     hints = typing.get_type_hints(cls)
     for f in cli_fields(cls, exclude):
         default = f.default if f.default is not dataclasses.MISSING else None
-        shown = "world default" if default is None else repr(default)
+        shown = f.metadata.get("shown") or ("world default" if default is None else repr(default))
         kwargs: dict[str, Any] = {
             "dest": f.name,
             "type": _scalar_type(hints[f.name]),

@@ -130,6 +130,7 @@ class RunOptions:
             nargs="?",
             const="native",
             metavar="native|web|FILE.rrd",
+            shown="no viewer",
         ),
     )
     planner: Mapping[str, Any] = field(

@@ -19,9 +19,10 @@ if TYPE_CHECKING:
     from vlmpc.evaluation.compose import Episode
     from vlmpc.view.logger import RerunStepLogger
 
-__all__ = ["WEB_PORT", "Viewer", "episode_name"]
+__all__ = ["GRPC_PORT", "WEB_PORT", "Viewer", "episode_name"]
 
-WEB_PORT = 9090  # the web viewer's page; its data comes from the gRPC server (port 9876)
+WEB_PORT = 9090  # the web viewer's page; its data comes from the gRPC server
+GRPC_PORT = 9876  # Rerun's own default
 
 
 class Viewer:
@@ -34,6 +35,7 @@ class Viewer:
         several: more than one episode will be opened (a file target then writes one file per
             episode, `ViewTarget.for_episode`).
         figure: the layout shows ``plan/figure`` (recorded runs' per-step PNGs).
+        web_port, grpc_port: the ports of a web target (the page; the data it reads).
     """
 
     def __init__(
@@ -43,6 +45,8 @@ class Viewer:
         echo: Any = print,
         several: bool = False,
         figure: bool = False,
+        web_port: int = WEB_PORT,
+        grpc_port: int = GRPC_PORT,
     ) -> None:
         self.rr = require_rerun()  # fails first, naming the extra
         self.target = target
@@ -50,6 +54,8 @@ class Viewer:
         self.echo = echo
         self.several = several
         self.figure = figure
+        self.web_port = web_port
+        self.grpc_port = grpc_port
         self.url: str | None = None  # the gRPC server of a web target, once started
         self.streams: list[Any] = []
 
@@ -67,14 +73,19 @@ class Viewer:
         elif target.kind == "native":
             stream.spawn(default_blueprint=layout)
         elif self.url is None:
-            self.url = stream.serve_grpc(default_blueprint=layout)
-            rr.serve_web_viewer(web_port=WEB_PORT, open_browser=False, connect_to=self.url)
+            self.url = stream.serve_grpc(grpc_port=self.grpc_port, default_blueprint=layout)
+            rr.serve_web_viewer(web_port=self.web_port, open_browser=False, connect_to=self.url)
             if self.echo is not None:
-                self.echo(f"--view web: the viewer is at http://localhost:{WEB_PORT}")
+                self.echo(f"--view web: the viewer is at {self.page}")
         else:
             stream.connect_grpc(self.url, default_blueprint=layout)
         self.streams.append(stream)
         return stream
+
+    @property
+    def page(self) -> str:
+        """The web viewer's address (a web target)."""
+        return f"http://localhost:{self.web_port}"
 
     def logger(self, episode: Episode) -> RerunStepLogger:
         """The step observer of ``episode``: a new recording, and the episode's predictor told
@@ -106,7 +117,7 @@ class Viewer:
         import time
 
         if self.echo is not None:
-            self.echo(f"serving the recording at http://localhost:{WEB_PORT}; Ctrl-C to stop")
+            self.echo(f"serving the recording at {self.page}; Ctrl-C to stop")
         try:
             while True:
                 time.sleep(1.0)
