@@ -16,6 +16,7 @@ import subprocess
 import time
 import urllib.parse
 import urllib.request
+from pathlib import Path
 
 import numpy as np
 import pytest
@@ -72,7 +73,7 @@ def _magenta(image: np.ndarray) -> int:
     return int(np.all(np.abs(image.astype(int) - MAGENTA) < 40, axis=-1).sum())
 
 
-def test_the_web_viewer_page_renders_the_camera_frame() -> None:
+def test_the_web_viewer_page_renders_the_camera_frame(tmp_path: Path) -> None:
     from vlmpc.types import ActionSpace, Observation, Task
     from vlmpc.view.logger import RerunStepLogger
     from vlmpc.view.target import ViewTarget
@@ -91,7 +92,7 @@ def test_the_web_viewer_page_renders_the_camera_frame() -> None:
     browser = subprocess.Popen(
         ["chromium", "--headless=new", "--no-sandbox", "--use-gl=angle",
          "--use-angle=swiftshader", "--enable-unsafe-swiftshader", "--window-size=1280,800",
-         f"--remote-debugging-port={debug}", "--user-data-dir=/tmp/vlmpc-chromium-test",
+         f"--remote-debugging-port={debug}", f"--user-data-dir={tmp_path / 'chromium'}",
          "about:blank"],
         stdout=subprocess.DEVNULL,
         stderr=subprocess.DEVNULL,
