@@ -66,15 +66,16 @@ def add_dataclass_flags(
     hints = typing.get_type_hints(cls)
     for f in cli_fields(cls, exclude):
         default = f.default if f.default is not dataclasses.MISSING else None
-        shown = "world default" if default is None else repr(default)
+        shown = f.metadata.get("shown") or ("world default" if default is None else repr(default))
         kwargs: dict[str, Any] = {
             "dest": f.name,
             "type": _scalar_type(hints[f.name]),
             "default": _UNSET,
             "help": f"{f.metadata.get('help', '')} (default: {shown})",
         }
-        if "choices" in f.metadata:
-            kwargs["choices"] = f.metadata["choices"]
+        for key in ("choices", "nargs", "const", "metavar"):  # a flag that may stand alone
+            if key in f.metadata:
+                kwargs[key] = f.metadata[key]
         parser.add_argument(flag_of(f), **kwargs)
 
 

@@ -80,6 +80,10 @@ class RunOptions:
         goal_look: "run" re-renders goal images in the episode's look from the stored goal
             states where the world can (else warns); "file" keeps the goal file's images (and
             warns when their look is not the episode's).
+        view: stream each step to Rerun (`vlmpc.view`): "native" (the viewer; what ``--view``
+            alone means), "web" (the web viewer on localhost) or a FILE.rrd to record to; None =
+            no viewer. How a run is watched, not what it is: a resumed `vlmpc eval` may change it.
+            The commands check it when they open the viewer (`vlmpc.view.target.parse_target`).
         planner: dotted overrides of the planner config, e.g. {"sampling.sigma": [0.3]}.
     """
 
@@ -122,6 +126,17 @@ class RunOptions:
     goal_look: str = field(
         default="run",
         metadata=_opt("run: re-render goal images in the run's look; file: keep them"),
+    )
+    view: str | None = field(
+        default=None,
+        metadata=_opt(
+            "watch each step in Rerun: alone = the native viewer; web; or FILE.rrd "
+            "(needs vlmpc[view])",
+            nargs="?",
+            const="native",
+            metavar="native|web|FILE.rrd",
+            shown="no viewer",
+        ),
     )
     planner: Mapping[str, Any] = field(
         default_factory=dict, metadata=_opt("planner overrides", cli=False)
