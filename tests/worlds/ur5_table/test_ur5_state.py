@@ -29,7 +29,7 @@ def test_a_task_state_survives_its_vector() -> None:
         tool_target=np.array([0.5, -0.1, 0.07]),
         grip_open=False,
         attached=GRASPABLE.index("towel"),
-        rel=np.array([0.0, 0.01, -0.02, 1.0, 0.0, 0.0, 0.0]),
+        settled=0.3,
         lamp_on=True,
         wiped=np.arange(N_CELLS) % 3 == 0,
     )
@@ -39,10 +39,9 @@ def test_a_task_state_survives_its_vector() -> None:
     back, cloth = unpack_state(env.model, env.data, state, water=True)
     assert cloth == "brown"
     assert back.grip_open is False and back.attached == table.attached and back.lamp_on is True
-    for name in ("tool_target", "rel", "wiped"):
+    assert back.settled == table.settled
+    for name in ("tool_target", "wiped"):
         assert np.array_equal(getattr(back, name), getattr(table, name))
-    eq = env.model.equality("hold_towel").id
-    assert np.array_equal(env.model.eq_data[eq, 3:10], table.rel)  # the weld pose came back
     env.close()
 
 
@@ -62,7 +61,7 @@ def test_the_env_shows_a_restored_task_state() -> None:
 
 def test_a_fresh_task_state_is_the_start_of_a_reset() -> None:
     fresh = TableState()
-    assert fresh.grip_open and fresh.attached == -1 and not fresh.lamp_on
+    assert fresh.grip_open and fresh.attached == -1 and not fresh.lamp_on and fresh.settled < 0
     assert fresh.wiped.shape == (N_CELLS,) and not fresh.wiped.any()
     assert fresh.tool_target is not TableState().tool_target  # no state shared between two
 

@@ -14,12 +14,18 @@ from vlmpc.robots.tool_space import METRES_PER_UNIT, TOOL_SPACE
 from vlmpc.worlds.env import Env, Simulator
 from vlmpc.worlds.ur5_table.env import TASKS, UR5TableEnv, instructions, tablecloth_for_trial
 from vlmpc.worlds.ur5_table.kinematics import DlsIK
-from vlmpc.worlds.ur5_table.solvers import run_solver
+from vlmpc.worlds.ur5_table.solvers import ScriptedSolver, run_solver
 from vlmpc.worlds.ur5_table.state import EXTRA
 from vlmpc.worlds.ur5_table.table_state import N_CELLS
 from vlmpc.worlds.ur5_table.tasks import TEMPLATES, default_instruction
 
-LAMP = -EXTRA + 12  # the lamp's slot in the state vector (layout in `ur5_table.state`)
+LAMP = -EXTRA + 6  # the lamp's slot in the state vector (layout in `ur5_table.state`)
+OPEN_STILL = np.array([0.0, 0.0, 0.0, 1.0])  # hold the tool, jaws open
+
+
+def _settle(env: UR5TableEnv, steps: int = 6) -> bool:
+    """Holds the tool still with open jaws for ``steps`` control steps; the last success."""
+    return [env.step(OPEN_STILL).success for _ in range(steps)][-1]
 
 
 def _restored(env: UR5TableEnv, lamp: bool | None = None, wiped: bool | None = None) -> None:
@@ -123,14 +129,17 @@ def test_grasp_towel_needs_the_towel_held(envs):
         env.render_enabled = True
 
 
-def test_put_banana_needs_the_gripper_open(envs):
+def test_put_banana_accepts_closed_jaws_that_hold_nothing(envs):
+    """Changed with the contact physics: the banana released in the bowl is a success whether
+    the jaws are open or closed on nothing (before: closed jaws failed the task)."""
     env = envs["put_banana"]
     env.render_enabled = False
     try:
         assert run_solver(env, seed=4, max_steps=60)[0]
         assert env.banana_in_bowl()
-        env.step(np.array([0.0, 0.0, 1.0, -1.0]))  # close over the bowl: no longer a success
-        assert not env.is_success() and env.banana_in_bowl()
+        for _ in range(6):
+            out = env.step(np.array([0.0, 0.0, 0.0, -1.0]))  # close on nothing above the bowl
+        assert out.success and env.attached == -1 and not env.grip_open
     finally:
         env.render_enabled = True
 
@@ -142,7 +151,10 @@ def test_lamp_light_is_visible_in_the_frame(envs):
     assert not env.is_success()
     _restored(env, lamp=True)
     lit = env.render(64).astype(int)
-    assert env.lamp_on and env.bulb_visible() and env.is_success()
+    assert env.lamp_on and env.bulb_visible() and not env.is_success()  # not yet settled
+    assert _settle(env) and env.is_success()
+    env.reset(seed=5)
+    _restored(env, lamp=True)
     assert (lit.sum(axis=2) - dark.sum(axis=2)).max() > 150  # bulb and its light show
     _restored(env, lamp=False)
     assert np.array_equal(env.render(64).astype(int), dark) and not env.is_success()
@@ -153,14 +165,15 @@ def test_wipe_needs_the_bottle_upright(envs):
     env.reset(seed=6)
     state = env.get_state()
     _restored(env, wiped=True)
-    assert env.is_success()
+    assert not env.is_success() and _settle(env)
     qa = env.model.joint("bottle").qposadr[0]
     env.data.qpos[qa + 2] = 0.03
     env.data.qpos[qa + 3 : qa + 7] = (np.cos(np.pi / 4), np.sin(np.pi / 4), 0.0, 0.0)  # lying
     import mujoco as mj
 
     mj.mj_forward(env.model, env.data)
-    assert not env.bottle_upright() and not env.is_success()
+    assert not env.bottle_upright()
+    assert not env.step(OPEN_STILL).success  # the goal is tested at the end of each step
     env.set_state(state)
     assert env.wiped_fraction() == 0.0 and env.bottle_upright()
 
@@ -198,7 +211,12 @@ def test_a_copy_replays_a_held_object_and_wiped_cells(envs):
     env = envs["wipe_water"]
     env.render_enabled = False
     try:
-        assert run_solver(env, seed=8, max_steps=60)[0]
+        obs = env.reset(seed=8)
+        solver = ScriptedSolver("wipe_water")
+        for _ in range(60):  # until the towel, held, has wiped a part of the patch
+            obs = env.step(solver.act(obs)).observation
+            if env.attached >= 0 and 0.2 < env.wiped_fraction() < 0.9:
+                break
         saved = env.get_state()
         copy = UR5TableEnv("wipe_water", tablecloth="green")
         copy.render_enabled = False

@@ -7,14 +7,16 @@ and return what they make.
 
 Control (10 Hz, `step.advance`): an action (dx, dy, dz, grip) ∈ [−1, 1]⁴ (`TOOL_SPACE`) moves the
 tool target by 3 cm a unit within ``TOOL_LO``..``TOOL_HI``; damped least squares IK (the
-gripper points straight down) gives the joint set-points; grip > 0 opens the jaws. Closing them
-on a graspable object (banana, towel) welds it to the hand; a held towel wipes the water cells
-it touches; the lamp latches on once its switch is pressed. A non-finite physics state ends
-the episode (``info["unstable"] = info["done"] = True``, the last finite state restored).
+gripper points straight down) gives the joint set-points; grip > 0 opens the jaws. Every link
+collides; closing the jaws on an object holds it by friction alone; the towel wipes the water
+cells it presses on while it slides; the lamp latches on once the gripper presses its switch.
+A task succeeds once its goal has held, with its objects at rest, for 0.5 s of simulated time
+(`success`). A non-finite physics state ends the episode (``info["unstable"] =
+info["done"] = True``, the last finite state restored).
 
 State (`get_state`, layout in `state`): MuJoCo's integration state and warm start, then
-``EXTRA`` values (tool target, grip, held object and its pose in the hand, lamp, tablecloth,
-water patch, wiped mask). Restoring it reproduces the world exactly. Seeded starts: `start`.
+``EXTRA`` values (tool target, grip, held object, goal time, lamp, tablecloth, water patch,
+wiped mask). Restoring it reproduces the world exactly. Seeded starts: `start`.
 
 ``Observation.privileged`` (for the oracle VLM) holds the scripted solver's waypoint, grip and
 sub-goal, the interference objects, segmentation boxes and "success"; the keys are listed in
@@ -39,13 +41,7 @@ from vlmpc.worlds.mujoco_env import MujocoEnv
 from vlmpc.worlds.ur5_table.kinematics import Q_SEED, DlsIK
 from vlmpc.worlds.ur5_table.mechanics import GRASPABLE
 from vlmpc.worlds.ur5_table.parts import find_parts, show_lamp, show_wiped
-from vlmpc.worlds.ur5_table.scene import (
-    BOWL_INNER_RADIUS,
-    BOWL_WALL_TOP,
-    OBJECTS,
-    TABLECLOTHS,
-    build_mjcf,
-)
+from vlmpc.worlds.ur5_table.scene import OBJECTS, TABLECLOTHS, build_mjcf
 from vlmpc.worlds.ur5_table.solvers import ORACLE_GUIDES
 from vlmpc.worlds.ur5_table.start import draw_start, place
 from vlmpc.worlds.ur5_table.state import EXTRA as EXTRA
@@ -60,13 +56,13 @@ from vlmpc.worlds.ur5_table.step import (
     advance,
 )
 from vlmpc.worlds.ur5_table.step import WIPE_EVERY as WIPE_EVERY
+from vlmpc.worlds.ur5_table.success import SETTLE_S, goal_holds, poses, settle, upright
+from vlmpc.worlds.ur5_table.success import banana_in_bowl as _banana_in_bowl
 from vlmpc.worlds.ur5_table.table_state import TableState
 from vlmpc.worlds.ur5_table.tasks import (
     BOTTLE_MAX_TILT_DEG,
     BULB_MIN_PIXELS,
-    LIFT_HEIGHT,
     TASKS,
-    WIPE_FRACTION,
     check_tablecloth,
     check_task,
     default_instruction,
@@ -245,17 +241,17 @@ class UR5TableEnv(MujocoEnv):
         """Whether the bottle's axis is within ``BOTTLE_MAX_TILT_DEG`` of vertical."""
         if "bottle" not in self.objects:
             return True
-        z = self.data.xmat[self.model.body("bottle").id].reshape(3, 3)[2, 2]
-        return bool(z >= np.cos(np.deg2rad(BOTTLE_MAX_TILT_DEG)))
+        return upright(self.model, self.data, "bottle", BOTTLE_MAX_TILT_DEG)
 
     def banana_in_bowl(self) -> bool:
-        """Banana centre inside the bowl (axis distance, below the rim) and not held."""
-        if "banana" not in self.objects or self.attached == GRASPABLE.index("banana"):
+        """Banana centre inside the bowl (in the bowl's frame: near its axis, below the rim)."""
+        if "banana" not in self.objects:
             return False
-        p = self.positions()
-        dxy = float(np.linalg.norm(p["banana"][:2] - p["bowl"][:2]))
-        dz = float(p["banana"][2] - p["bowl"][2])
-        return dxy <= BOWL_INNER_RADIUS - 0.015 and 0.0 < dz < BOWL_WALL_TOP
+        return _banana_in_bowl(self.model, self.data)
+
+    def _moving(self) -> tuple[str, ...]:
+        """The bodies whose rest the task's goal asks for."""
+        return tuple(o for o in self.objects if o != "water")
 
     def bulb_visible(self) -> bool:
         """Whether at least ``BULB_MIN_PIXELS`` of the bulb show in the observation frame."""
@@ -269,16 +265,11 @@ class UR5TableEnv(MujocoEnv):
         return seen
 
     def is_success(self) -> bool:
-        if self.failed:
+        """Whether the task's goal has held, its objects at rest, for ``SETTLE_S`` of simulated
+        time (the lamp: and the lit bulb shows in the frame)."""
+        if self.failed or self._table.settled < SETTLE_S - 1e-9:
             return False
-        if self.task == "grasp_towel":
-            held = self.attached == GRASPABLE.index("towel")
-            return held and float(self.positions()["towel"][2]) >= LIFT_HEIGHT
-        if self.task == "put_banana":
-            return self.grip_open and self.banana_in_bowl()
-        if self.task == "turn_on_lamp":
-            return self.lamp_on and self.bulb_visible()
-        return self.wiped_fraction() >= WIPE_FRACTION and self.bottle_upright()
+        return self.task != "turn_on_lamp" or self.bulb_visible()
 
     # -- episode -----------------------------------------------------------------------------
     def reset(self, seed: int | None = None, state: np.ndarray | None = None) -> Observation:
@@ -289,10 +280,16 @@ class UR5TableEnv(MujocoEnv):
             return self.observe()
         rng = np.random.default_rng(seed)
         self.instruction = self._fixed_text or instructions(self.task, rng)
-        start = draw_start(self.task, rng, self.reachable)
-        self.rejected_starts["overlap"] += start.overlaps
-        self.rejected_starts["unreachable"] += start.unreachable
-        self._table = place(self.model, self.data, self._parts, self._ik, start)
+        while True:
+            start = draw_start(self.task, rng, self.reachable)
+            self.rejected_starts["overlap"] += start.overlaps
+            self.rejected_starts["unreachable"] += start.unreachable
+            table = place(self.model, self.data, self._parts, self._ik, start)
+            if table is not None:
+                break
+            self.rejected_starts["overlap"] += 1  # the arm would start inside an object
+        self._table = table
+        self._table.settled = -1.0  # rest is measured over a control step: none yet
         self._version += 1
         self._last_good = self.get_state()
         return self.observe()
@@ -305,11 +302,15 @@ class UR5TableEnv(MujocoEnv):
             return self._failure(act, clipped)
         t0 = time.perf_counter()
         m, d = self.model, self.data
+        before = poses(m, d, self._moving())
         motion = advance(m, d, self._parts, self._ik, self._table, act, self.substeps, self.ramp)
         if motion is None:  # back to the last finite state; the episode ends here
             self.set_state(self._last_good)
             self.failed = True
             return self._failure(act, clipped)
+        dt = float(m.opt.timestep) * self.substeps
+        holds = goal_holds(self.task, m, d, self._parts, self._table, before, dt)
+        self._table.settled = settle(self._table.settled, holds, dt)
         self.steps += 1
         self._version += 1
         self._last_good = self.get_state()

@@ -1,81 +1,195 @@
-"""What the UR5 tabletop adds to MuJoCo's physics: weld grasps and the wiped water cells.
+"""What the UR5 tabletop reads off MuJoCo's contacts: what the jaws hold, what the towel wipes.
 
-- Grasp: when the jaws close (open → closed), the first graspable object (``GRASPABLE``) whose
-  grasp point lies in ``GRASP_ZONE`` of the tool frame is welded to the hand with its current
-  relative pose (MuJoCo weld equality "hold_<name>": ``eq_data[3:10]`` holds the pose of the
-  object in the hand's frame, ``eq_active`` switches it). Opening the jaws releases it.
-- Wipe: a water cell is wiped when its centre lies within ``WIPE_REACH`` of one of the held
-  towel's strips (point-to-oriented-box distance), checked every few physics steps.
+Nothing here changes the physics: grasps are friction between the finger pads and the object
+(`scene`), so an object is "held" exactly while both pads press on it, and it drops when it
+slips out. The wiped water cells and the lamp's latch are task state read from the contacts.
+
+- Held: the graspable object (``GRASPABLE``) that both finger pads touch with a normal force of
+  at least ``HOLD_FORCE`` each.
+- Wipe: a water cell is wiped when a towel geom lies over its centre while that geom touches the
+  tablecloth with a normal force of at least ``WIPE_FORCE`` and slides at ``WIPE_SPEED`` or more:
+  the cloth pressed on the table and moving.
+- Press: a gripper geom touches the lamp's switch with at least ``PRESS_FORCE``.
+
+Contacts and their forces must be current (after `mj_forward` or `mj_step`).
 """
 
 from __future__ import annotations
 
+from dataclasses import dataclass
+
 import mujoco as mj
 import numpy as np
 
-from vlmpc.worlds.ur5_table.scene import FINGER_CLOSED, FINGER_OPEN
-
-__all__ = ["GRASPABLE", "GRASP_ZONE", "WIPE_REACH", "find_grasp", "set_welds", "touched_cells"]
+__all__ = [
+    "GRASPABLE",
+    "HOLD_FORCE",
+    "PRESS_FORCE",
+    "WIPE_FORCE",
+    "WIPE_SPEED",
+    "ContactParts",
+    "contact_parts",
+    "gripper_touches",
+    "held_object",
+    "pressed_cells",
+    "robot_touches_object",
+    "switch_pushed",
+    "touches_table",
+]
 
 GRASPABLE = ("banana", "towel")
-GRASP_ZONE = np.array([0.03, FINGER_CLOSED + FINGER_OPEN, 0.03])  # |x|, |y|, |z| in the tool
-WIPE_REACH = 0.012  # m
+HOLD_FORCE = 1.0  # N a pad
+WIPE_FORCE = 0.03  # N: a third of one towel strip's weight
+WIPE_SPEED = 0.01  # m/s
+PRESS_FORCE = 1.0  # N
 
 
-def _rel_pose(model: mj.MjModel, data: mj.MjData, body: int) -> np.ndarray:
-    """(7,) pose (position, quaternion) of ``body`` in the hand's frame."""
-    hand = model.body("hand").id
-    q_inv, q_rel = np.empty(4), np.empty(4)
-    mj.mju_negQuat(q_inv, data.xquat[hand])
-    mj.mju_mulQuat(q_rel, q_inv, data.xquat[body])
-    rot = data.xmat[hand].reshape(3, 3)
-    return np.concatenate([rot.T @ (data.xpos[body] - data.xpos[hand]), q_rel])
+@dataclass(frozen=True)
+class ContactParts:
+    """Geom ids the contact queries need.
 
-
-def find_grasp(
-    model: mj.MjModel, data: mj.MjData, tcp_site: int, present: tuple[str, ...]
-) -> tuple[int, np.ndarray] | None:
-    """(index in ``GRASPABLE``, pose in the hand (7,)) of the object between the jaws, or None.
-
-    Args:
-        present: the graspable objects of this scene.
+    Attributes:
+        pads: (2,) the finger pads (left, right).
+        gripper: ids of every hand and finger geom.
+        robot: ids of every geom of the arm, the hand and the fingers.
+        objects: graspable name -> ids of its geoms (present objects only).
+        table: the tablecloth geom.
+        towel: ids of the towel's geoms (empty without a towel).
+        switch: the lamp's switch geom, −1 without a lamp.
     """
-    tcp = data.site_xpos[tcp_site]
-    rot = data.site_xmat[tcp_site].reshape(3, 3)
-    for i, name in enumerate(GRASPABLE):
-        if name not in present:
+
+    pads: np.ndarray
+    gripper: np.ndarray
+    robot: np.ndarray
+    objects: dict[str, np.ndarray]
+    table: int
+    towel: np.ndarray
+    switch: int
+
+
+def _subtree(model: mj.MjModel, root: int) -> np.ndarray:
+    """Ids of the geoms of body ``root`` and every body under it."""
+    out = []
+    for g in range(model.ngeom):
+        b = int(model.geom_bodyid[g])
+        while b > 0 and b != root:
+            b = int(model.body_parentid[b])
+        if b == root:
+            out.append(g)
+    return np.array(out, dtype=int)
+
+
+def contact_parts(model: mj.MjModel, objects: tuple[str, ...]) -> ContactParts:
+    """The `ContactParts` of a model built for ``objects`` (`scene.build_mjcf`)."""
+    m = model
+    present = {o: _subtree(m, m.body(o).id) for o in GRASPABLE if o in objects}
+    return ContactParts(
+        pads=np.array([m.geom("finger_left").id, m.geom("finger_right").id]),
+        gripper=_subtree(m, m.body("hand").id),
+        robot=_subtree(m, m.body("base").id),
+        objects=present,
+        table=m.geom("tablecloth").id,
+        towel=present.get("towel", np.zeros(0, dtype=int)),
+        switch=m.geom("switch").id if "lamp" in objects else -1,
+    )
+
+
+def _contacts(model: mj.MjModel, data: mj.MjData) -> list[tuple[int, int, float]]:
+    """(geom1, geom2, normal force N) of every active contact."""
+    out = []
+    force = np.zeros(6)
+    for i in range(data.ncon):
+        c = data.contact[i]
+        if c.efc_address < 0:
             continue
-        bid = model.body(name).id
-        if np.all(np.abs(rot.T @ (data.xpos[bid] - tcp)) <= GRASP_ZONE):
-            return i, _rel_pose(model, data, bid)
-    return None
+        mj.mj_contactForce(model, data, i, force)
+        out.append((int(c.geom1), int(c.geom2), float(force[0])))
+    return out
 
 
-def set_welds(
-    model: mj.MjModel, data: mj.MjData, present: tuple[str, ...], held: int, rel: np.ndarray
-) -> None:
-    """Activates the weld of object ``held`` (−1: none) at pose ``rel`` (7,), the others off."""
+def _force_between(contacts: list[tuple[int, int, float]], a: np.ndarray, b: np.ndarray) -> float:
+    """Total normal force (N) of the contacts between geoms ``a`` and geoms ``b``."""
+    total = 0.0
+    for g1, g2, f in contacts:
+        if (g1 in a and g2 in b) or (g2 in a and g1 in b):
+            total += f
+    return total
+
+
+def held_object(model: mj.MjModel, data: mj.MjData, parts: ContactParts) -> int:
+    """Index in ``GRASPABLE`` of the object both pads press on, −1 when none."""
+    contacts = _contacts(model, data)
     for i, name in enumerate(GRASPABLE):
-        if name not in present:
+        geoms = parts.objects.get(name)
+        if geoms is None:
             continue
-        eq = model.equality(f"hold_{name}").id
-        if i == held:
-            model.eq_data[eq, 3:10] = rel
-        data.eq_active[eq] = int(i == held)
+        forces = [_force_between(contacts, np.array([p]), geoms) for p in parts.pads]
+        if min(forces) >= HOLD_FORCE:
+            return i
+    return -1
 
 
-def touched_cells(
-    model: mj.MjModel, data: mj.MjData, cells: np.ndarray, towel_geoms: np.ndarray
+def gripper_touches(model: mj.MjModel, data: mj.MjData, parts: ContactParts, name: str) -> bool:
+    """Whether any hand or finger geom touches the graspable object ``name``."""
+    geoms = parts.objects.get(name)
+    if geoms is None:
+        return False
+    return _force_between(_contacts(model, data), parts.gripper, geoms) > 0.0
+
+
+def touches_table(model: mj.MjModel, data: mj.MjData, geoms: np.ndarray) -> bool:
+    """Whether any of ``geoms`` touches the tablecloth (any contact, any force)."""
+    table = model.geom("tablecloth").id
+    return any(
+        (g1 == table and g2 in geoms) or (g2 == table and g1 in geoms)
+        for g1, g2, _ in _contacts(model, data)
+    )
+
+
+def robot_touches_object(model: mj.MjModel, data: mj.MjData, parts: ContactParts) -> bool:
+    """Whether any geom of the robot touches anything but the tablecloth."""
+    for i in range(data.ncon):
+        c = data.contact[i]
+        g1, g2 = int(c.geom1), int(c.geom2)
+        if parts.table in (g1, g2):
+            continue
+        if g1 in parts.robot or g2 in parts.robot:
+            return True
+    return False
+
+
+def switch_pushed(model: mj.MjModel, data: mj.MjData, parts: ContactParts) -> bool:
+    """Whether a gripper geom presses on the lamp's switch with ``PRESS_FORCE`` or more."""
+    if parts.switch < 0:
+        return False
+    force = _force_between(_contacts(model, data), parts.gripper, np.array([parts.switch]))
+    return force >= PRESS_FORCE
+
+
+def pressed_cells(
+    model: mj.MjModel, data: mj.MjData, parts: ContactParts, cells: np.ndarray
 ) -> np.ndarray:
-    """(C,) bool: water cells (geom ids (C,)) within ``WIPE_REACH`` of a towel strip.
+    """(C,) bool: water cells (geom ids (C,)) under a towel geom pressed on the table and sliding.
 
-    Geom poses must be current (after `mj_kinematics`).
+    A towel geom counts when its contacts with the tablecloth carry at least ``WIPE_FORCE`` and
+    its centre moves at ``WIPE_SPEED`` or more along the table; the cells whose centres lie
+    inside its footprint (its box seen from above) are the ones it wipes.
     """
-    centres = data.geom_xpos[cells]  # (C, 3)
     hit = np.zeros(len(cells), dtype=bool)
-    for g in towel_geoms:
+    if not parts.towel.size or not cells.size:
+        return hit
+    contacts = _contacts(model, data)
+    table = np.array([parts.table])
+    centres = data.geom_xpos[cells]  # (C, 3)
+    vel = np.zeros(6)
+    for g in parts.towel:
+        if _force_between(contacts, np.array([g]), table) < WIPE_FORCE:
+            continue
+        mj.mj_objectVelocity(model, data, mj.mjtObj.mjOBJ_GEOM, int(g), vel, 0)
+        if float(np.linalg.norm(vel[3:5])) < WIPE_SPEED:
+            continue
         rot = data.geom_xmat[g].reshape(3, 3)
-        local = (centres - data.geom_xpos[g]) @ rot  # (C, 3) in the strip's frame
-        gap = np.maximum(np.abs(local) - model.geom_size[g], 0.0)
-        hit |= np.linalg.norm(gap, axis=1) <= WIPE_REACH
+        local = (centres - data.geom_xpos[g]) @ rot  # (C, 3) in the geom's frame
+        half = model.geom_size[g]
+        hit |= (np.abs(local[:, 0]) <= half[0]) & (np.abs(local[:, 1]) <= half[1])
     return hit

@@ -1,10 +1,10 @@
 """The UR5 tabletop's parts in its MuJoCo model, and how the model shows the task state.
 
 `Parts` holds the indices the env and its helpers need (joint addresses, the tcp site, the free
-objects, the water cells, the towel strips), found once per model by `find_parts`. Two task
-states show in the model rather than in its physics state: a lit lamp (the bulb's emissive
-material and the shade's spot light, `show_lamp`) and the wiped water cells (alpha 0, so the
-tablecloth shows, `show_wiped`).
+objects, the water cells, the towel strips, the geoms of the contact queries), found once per
+model by `find_parts`. Two task states show in the model rather than in its physics state: a
+lit lamp (the bulb's emissive material and the shade's spot light, `show_lamp`) and the wiped
+water cells (alpha 0, so the tablecloth shows, `show_wiped`).
 """
 
 from __future__ import annotations
@@ -14,6 +14,7 @@ from dataclasses import dataclass
 import mujoco as mj
 import numpy as np
 
+from vlmpc.worlds.ur5_table.mechanics import ContactParts, contact_parts
 from vlmpc.worlds.ur5_table.scene import WATER_GRID
 
 __all__ = ["Parts", "find_parts", "show_lamp", "show_wiped"]
@@ -32,6 +33,7 @@ class Parts:
         cells: (C,) geom ids of the water cells, row-major (C = ``WATER_GRID``², 0 without water).
         cell_rgba: (C, 4) the cells' colours when dry, or None without water.
         towel_geoms: geom ids of the towel's strips (empty without a towel).
+        contacts: the geoms the contact queries of `mechanics` read.
     """
 
     arm_q: np.ndarray
@@ -42,6 +44,7 @@ class Parts:
     cells: np.ndarray
     cell_rgba: np.ndarray | None
     towel_geoms: np.ndarray
+    contacts: ContactParts
 
 
 def find_parts(model: mj.MjModel, objects: tuple[str, ...]) -> Parts:
@@ -68,6 +71,7 @@ def find_parts(model: mj.MjModel, objects: tuple[str, ...]) -> Parts:
         towel_geoms=np.array(
             [g for g in range(m.ngeom) if (m.geom(g).name or "").startswith("towel")], dtype=int
         ),
+        contacts=contact_parts(m, objects),
     )
 
 

@@ -6,20 +6,28 @@ World frame: the robot base stands on the table top at the origin, z up; the arm
 - **UR5**: six hinge joints placed by the standard DH parameters of the UR5 (REFERENCE.md §9):
   body i+1 sits at (a_i, 0, d_i) in body i's frame, turned by R_x(α_i); each joint turns about
   its body's z. The base is turned by π about z so that the DH zero pose reaches towards +x.
-  Links are capsules along each DH segment (visual only: the arm does not collide), driven by
-  stiff position servos (kp 20000 N·m/rad: sub-millimetre tracking of a 3 cm step) with gravity
-  compensation and the UR5's joint torque limits (150 N·m for joints 1–3, 28 N·m for 4–6).
-- **Gripper**: a palm on the flange and two fingers on slide joints along the hand's y axis
-  (opening ``FINGER_OPEN`` each side). The tool centre point (site "tcp") lies between the finger
-  pads, ``TCP_ABOVE_TIPS`` above the fingertips. Only the fingers collide, and only with the
-  rigid props (bowl, bottle, lamp base and switch; contact bit 2): graspable objects (banana,
-  towel) are held by the world's grasp (see `ur5_table`), so the fingers pass through them.
-- **Objects** (only the task's own are built): ``towel`` (a thin articulated cloth: five strips
-  chained by hinges, or a MuJoCo flex grid for the cost comparison), ``banana`` (three capsules
-  on an arc), ``bowl`` (a bottom and a ring of wall boxes), ``lamp`` (heavy base, pole, shade,
-  bulb, a spring-loaded push switch on a slide joint, a spot light that is switched on with it),
-  ``bottle`` and the ``water`` patch: a grid of flat cells without collision, each made
-  invisible (alpha 0, the tablecloth shows) when wiped.
+  Links are capsules along each DH segment, driven by stiff position servos (kp 20000 N·m/rad:
+  sub-millimetre tracking of a 3 cm step) with gravity compensation and the UR5's joint torque
+  limits (150 N·m for joints 1–3, 28 N·m for 4–6).
+- **Gripper**: a parallel gripper with the stroke of a Robotiq 2F-85 (85 mm between the pads,
+  ``FINGER_OPEN`` = 42.5 mm a finger) and a grip force of ``GRIP_FORCE`` = 60 N a finger (the
+  2F-85 grips with 20–235 N): each finger slide is driven by a position servo aimed 3 cm past
+  closed whose force is clipped to ±``GRIP_FORCE``, so a finger stopped by an object presses on
+  it with the full force; the slide's damping (100 N·s/m, integrated implicitly) limits the
+  closing speed to ≈ 0.4 m/s (a real 2F-85 closes at up to 0.15 m/s; ours closes within one
+  0.1 s control step). The pads are rubber-like (friction 1.5, torsional 0.005 m, condim 4).
+  The tool centre point (site "tcp") lies between the pads, ``TCP_ABOVE_TIPS`` above the
+  fingertips. Objects are held by friction alone: nothing attaches them.
+- **Contacts** (contype/conaffinity): every arm, hand and finger geom has contype 2 and
+  conaffinity 0, every object and the tablecloth conaffinity 3; so the robot collides with the
+  table and every object, never with itself (the link next to the base is also excluded from
+  the table it stands on).
+- **Objects** (only the task's own are built): ``towel`` (a thin cloth of rigid strips chained by
+  hinges along the jaws' axis, its middle one a raised fold the jaws pinch; or a MuJoCo flex grid
+  for the cost comparison), ``banana`` (three capsules on an arc), ``bowl`` (a bottom and a ring
+  of wall boxes), ``lamp`` (heavy base, pole, shade, bulb, a spring-loaded push switch on a slide
+  joint, a spot light that is switched on with it), ``bottle`` and the ``water`` patch: a grid of
+  flat cells without collision, each made invisible (alpha 0, the tablecloth shows) when wiped.
 - **Camera** "front": in front of the platform, facing the robot, looking down at the table
   (pose in `ur5_table.camera`).
 """
@@ -40,6 +48,7 @@ __all__ = [
     "DH",
     "FINGER_CLOSED",
     "FINGER_OPEN",
+    "GRIP_FORCE",
     "SWITCH_POS",
     "SWITCH_TOP",
     "TABLECLOTHS",
@@ -71,20 +80,24 @@ TABLECLOTHS: dict[str, tuple[float, float, float]] = {
 TOWEL_KINDS = ("articulated", "flex")
 
 PALM_LENGTH = 0.05  # flange -> finger roots (m)
-FINGER_HALF = (0.008, 0.005, 0.03)  # finger box half sizes (x, y across the jaws, z)
-FINGER_CLOSED = 0.006  # finger centre offset from the hand axis when closed (m)
-FINGER_OPEN = 0.04  # slide travel each side from closed to open (m)
+FINGER_HALF = (0.011, 0.005, 0.03)  # finger box half sizes (x, y across the jaws, z)
+FINGER_CLOSED = FINGER_HALF[1]  # finger centre offset from the hand axis when closed: pads meet
+FINGER_OPEN = 0.0425  # slide travel each side: 85 mm between the pads, a Robotiq 2F-85's stroke
+GRIP_FORCE = 40.0  # N a finger (a 2F-85 grips with 20-235 N)
+FINGER_PUSH = 0.03  # m: the finger servos aim this far past closed, so that they press
 TCP_ABOVE_TIPS = 0.01
 TCP_FROM_FLANGE = PALM_LENGTH + 2 * FINGER_HALF[2] - TCP_ABOVE_TIPS
 
 TOWEL_STRIPS = 5  # strips of the articulated towel, chained outwards from the middle one
-TOWEL_STRIP = (0.015, 0.07, 0.003)  # half sizes: 3 cm along x, 14 cm along y, 6 mm thick
+TOWEL_STRIP = (0.065, 0.015, 0.002)  # half sizes: 13 cm along x, 3 cm along y, 4 mm thick
+TOWEL_FOLD = (0.055, 0.015)  # the middle strip, a rolled fold: half length along x, radius
 WATER_GRID = 6  # cells per side
 WATER_CELL = 0.02  # cell side (m): a 12 cm square patch
 BOWL_INNER_RADIUS = 0.07
 BOWL_WALL_TOP = 0.045
 LAMP_BASE = (0.06, 0.015)  # radius, half height
-SWITCH_POS = (0.0, 0.11)  # switch centre in the lamp's frame (m): beside the lamp
+SWITCH_POS = (0.0, 0.15)  # switch centre in the lamp's frame (m): beside the lamp, clear of
+# its head for the hand (the arm collides with the lamp)
 SWITCH_BOX_HALF = (0.035, 0.035, 0.015)
 SWITCH_HALF = (0.025, 0.008)  # radius, half height
 SWITCH_TOP = 2 * SWITCH_BOX_HALF[2] + 2 * SWITCH_HALF[1]  # table -> switch top, unpressed
@@ -106,13 +119,14 @@ def _arm_xml() -> str:
         r = LINK_RADII[i]
         # the segment to the next frame, drawn in this body's frame before its R_x(α)
         seg = (
-            f'<geom type="capsule" fromto="0 0 0 {a} 0 {d}" size="{r}" material="arm" '
-            'class="visual"/>'
+            f'<geom name="link{n}" type="capsule" fromto="0 0 0 {a} 0 {d}" size="{r}" '
+            'material="arm" class="robot"/>'
             if abs(a) + abs(d) > 0
             else ""
         )
         joint_geom = (
-            f'<geom type="cylinder" size="{r * 1.05} {r}" material="joint" class="visual"/>'
+            f'<geom name="joint{n}" type="cylinder" size="{r * 1.05} {r}" material="joint" '
+            'class="robot"/>'
         )
         parts.append(
             f'<body name="link{n}" pos="{DH[i - 1][1] if i else 0} 0 {DH[i - 1][0] if i else 0}"'
@@ -126,15 +140,17 @@ def _arm_xml() -> str:
     fingers = "".join(
         f'<body name="finger_{side}" pos="0 {sgn * FINGER_CLOSED} {z_f}" gravcomp="1">'
         f'<joint name="finger_{side}" type="slide" axis="0 {sgn} 0" range="0 {FINGER_OPEN}" '
-        'armature="0.01" damping="5"/>'
+        # stiff limits: MuJoCo's default soft limit lets the grip force push a light finger
+        # 2 cm past closed
+        'armature="0.05" damping="100" solreflimit="0.008 1" solimplimit="0.99 0.999 0.001"/>'
         f'<geom name="finger_{side}" type="box" size="{fh[0]} {fh[1]} {fh[2]}" material="finger" '
-        'contype="2" conaffinity="0" friction="1 0.005 0.0001" mass="0.05"/></body>'
+        'class="pad" mass="0.05"/></body>'
         for side, sgn in (("left", 1), ("right", -1))
     )
     parts.append(
         f'<body name="hand" pos="{a6} 0 {d6}" quat="{_quat_x(al6)}" gravcomp="1">'
         '<geom name="palm" type="box" pos="0 0 0.025" size="0.025 0.05 0.025" material="joint" '
-        'class="visual" mass="0.4"/>'
+        'class="robot" mass="0.4"/>'
         f'<site name="tcp" pos="0 0 {TCP_FROM_FLANGE}" size="0.005" rgba="1 0 0 0"/>'
         f"{fingers}</body>"
     )
@@ -142,10 +158,12 @@ def _arm_xml() -> str:
 
 
 def _towel_articulated(colour: str) -> str:
+    # chained along y (the jaws' axis): the jaws close across the fold in the middle
     hx, hy, hz = TOWEL_STRIP
+    fx, fr = TOWEL_FOLD
     k = (TOWEL_STRIPS - 1) // 2
     strip = (
-        f'type="box" size="{hx} {hy} {hz}" material="towel" mass="0.012" class="object" '
+        f'type="box" size="{hx} {hy} {hz}" material="towel" mass="0.01" class="object" '
         'friction="1.0 0.01 0.0001"'
     )
 
@@ -153,17 +171,21 @@ def _towel_articulated(colour: str) -> str:
         if depth > k:
             return ""
         name = f"towel_{'l' if side < 0 else 'r'}{depth}"
+        # the first strip hangs off the fold's foot; each next one off the strip before it
+        pos = f"0 {side * (fr + hy)} {hz - fr}" if depth == 1 else f"0 {side * 2 * hy} 0"
         return (
-            f'<body name="{name}" pos="{side * 2 * hx} 0 0">'
-            f'<joint name="{name}" axis="0 1 0" pos="{-side * hx} 0 0" range="-2.6 2.6" '
+            f'<body name="{name}" pos="{pos}">'
+            f'<joint name="{name}" axis="1 0 0" pos="0 {-side * hy} 0" range="-2.6 2.6" '
             'stiffness="0.002" damping="0.002" armature="0.0002"/>'
             f'<geom name="{name}" {strip}/>{chain(side, depth + 1)}</body>'
         )
 
     del colour
     return (
-        f'<body name="towel" pos="0.5 0 {hz}"><freejoint name="towel"/>'
-        f'<geom name="towel_c" {strip}/>{chain(-1, 1)}{chain(1, 1)}</body>'
+        f'<body name="towel" pos="0.5 0 {fr}"><freejoint name="towel"/>'
+        f'<geom name="towel_c" type="capsule" fromto="{-fx} 0 0 {fx} 0 0" size="{fr}" '
+        'material="towel" mass="0.015" class="object" friction="1.0 0.01 0.0001"/>'
+        f"{chain(-1, 1)}{chain(1, 1)}</body>"
     )
 
 
@@ -186,7 +208,8 @@ def _banana() -> str:
     ]
     geoms = "".join(
         f'<geom name="banana_{i}" type="capsule" fromto="{a[0]} {a[1]} 0 {b[0]} {b[1]} 0" '
-        f'size="{r if i == 0 else r * 0.85}" material="banana" class="object" mass="0.04"/>'
+        f'size="{r if i == 0 else r * 0.85}" material="banana" class="object" mass="0.04" '
+        'condim="6" friction="0.8 0.01 0.002"/>'
         for i, (a, b) in enumerate(caps)
     )
     return f'<body name="banana" pos="0.5 0 {r}"><freejoint name="banana"/>{geoms}</body>'
@@ -220,13 +243,13 @@ def _lamp() -> str:
         f'<geom name="lamp_base" type="cylinder" pos="0 0 {bh}" size="{br} {bh}" '
         'material="lampbody" class="prop" mass="2.0"/>'
         '<geom name="lamp_pole" type="capsule" fromto="-0.02 0 0.03 -0.02 0 0.30" size="0.01" '
-        'material="lampbody" class="visual" mass="0.2"/>'
+        'material="lampbody" class="prop" mass="0.2"/>'
         '<geom name="lamp_arm" type="capsule" fromto="-0.02 0 0.30 0.03 0 0.30" size="0.008" '
-        'material="lampbody" class="visual" mass="0.05"/>'
+        'material="lampbody" class="prop" mass="0.05"/>'
         '<geom name="lamp_shade" type="cylinder" pos="0.04 0 0.285" size="0.045 0.02" '
-        'material="shade" class="visual" mass="0.05"/>'
+        'material="shade" class="prop" mass="0.05"/>'
         '<geom name="bulb" type="sphere" pos="0.05 0 0.25" size="0.03" material="bulb_off" '
-        'class="visual" mass="0.01"/>'
+        'class="prop" mass="0.01"/>'
         '<light name="lamp_light" mode="fixed" pos="0.05 0 0.23" dir="0.3 0 -1" cutoff="50" '
         'exponent="2" diffuse="1.0 0.9 0.5" specular="0 0 0" active="false" castshadow="false"/>'
         # the push switch sits in its own box beside the lamp (on the cord), so that pressing it
@@ -252,7 +275,7 @@ def _bottle() -> str:
         '<geom name="bottle_neck" type="cylinder" pos="0 0 0.165" size="0.013 0.025" '
         'material="bottle" class="prop" mass="0.02"/>'
         '<geom name="bottle_cap" type="cylinder" pos="0 0 0.195" size="0.014 0.006" '
-        'rgba="0.9 0.9 0.9 1" class="visual" mass="0.005"/></body>'
+        'rgba="0.9 0.9 0.9 1" class="prop" mass="0.005"/></body>'
     )
 
 
@@ -321,7 +344,7 @@ def build_mjcf(
     shadow = "true" if shadows else "false"
     return f"""<mujoco model="vlmpc_ur5_table">
   <compiler angle="radian" autolimits="true"/>
-  <option timestep="{timestep}" integrator="implicitfast" cone="elliptic" impratio="5"/>
+  <option timestep="{timestep}" integrator="implicitfast" cone="elliptic" impratio="30"/>
   <visual>
     <global offwidth="640" offheight="640"/>
     <quality shadowsize="1024" offsamples="{offsamples}"/>
@@ -329,8 +352,13 @@ def build_mjcf(
   </visual>
   <default>
     <default class="visual"><geom contype="0" conaffinity="0"/></default>
-    <default class="object"><geom contype="1" conaffinity="1" friction="0.8 0.01 0.0001"/></default>
+    <default class="object"><geom contype="1" conaffinity="3" friction="0.8 0.01 0.0001"/></default>
     <default class="prop"><geom contype="1" conaffinity="3" friction="0.8 0.01 0.0001"/></default>
+    <default class="robot"><geom contype="2" conaffinity="0" friction="0.8 0.01 0.0001"/></default>
+    <default class="pad">
+      <geom contype="2" conaffinity="0" condim="4" friction="1.5 0.005 0.0001"
+            solref="0.01 1" solimp="0.95 0.99 0.001"/>
+    </default>
   </default>
   <asset>
     <material name="tablecloth" rgba="{_rgb(tablecloth)} 1" specular="0.0"/>
@@ -356,7 +384,7 @@ def build_mjcf(
     <geom name="table" type="box" pos="0.35 0 -0.03" size="0.75 0.6 0.025" material="table"
           contype="0" conaffinity="0"/>
     <geom name="tablecloth" type="box" pos="0.55 0 -0.0025" size="0.5 0.55 0.0025"
-          material="tablecloth" contype="1" conaffinity="1" friction="0.8 0.01 0.0001"/>
+          material="tablecloth" contype="1" conaffinity="3" friction="0.8 0.01 0.0001"/>
     <geom name="pedestal" type="cylinder" pos="0 0 0.01" size="0.08 0.01" material="joint"
           class="visual"/>
     <camera name="front" pos="{CAMERA_POS[0]} {CAMERA_POS[1]} {CAMERA_POS[2]}"
@@ -367,15 +395,9 @@ def build_mjcf(
     </body>
     {body}
   </worldbody>
-  <equality>
-    {
-        "".join(
-            f'<weld name="hold_{o}" body1="hand" body2="{o}" active="false" solref="0.01 1"/>'
-            for o in ("banana", "towel")
-            if o in objects and not (o == "towel" and towel == "flex")
-        )
-    }
-  </equality>
+  <contact>
+    <exclude body1="world" body2="link1"/>
+  </contact>
   <actuator>
     {
         "".join(
@@ -384,8 +406,13 @@ def build_mjcf(
             for n in range(1, 7)
         )
     }
-    <position name="finger_left" joint="finger_left" kp="300" kv="10"/>
-    <position name="finger_right" joint="finger_right" kp="300" kv="10"/>
+    {
+        "".join(
+            f'<position name="finger_{side}" joint="finger_{side}" kp="2000" '
+            f'ctrlrange="{-FINGER_PUSH} {FINGER_OPEN}" forcerange="-{GRIP_FORCE} {GRIP_FORCE}"/>'
+            for side in ("left", "right")
+        )
+    }
   </actuator>
 </mujoco>
 """

@@ -15,9 +15,12 @@ Phases (each advances when the tool is within ``XY_TOL`` / ``Z_TOL`` of its wayp
 - grasp_towel: lift to ``LIFT_TCP``;
 - put_banana: lift to ``CARRY_Z``, over the bowl, down to ``RELEASE_Z``, open; once the banana
   lies over the bowl unheld, rise;
-- turn_on_lamp: jaws closed, above the switch, press it down to ``PRESS_Z``; once on, rise;
+- turn_on_lamp: jaws closed, above the switch (round the lamp's pole, ``LAMP_CLEARANCE``),
+  press it down to ``PRESS_Z``; once on, rise and back off towards the robot (out of the
+  camera's line to the bulb);
 - wipe_water: lift to ``CARRY_Z``, travel to the patch's near (−x) edge, go down to ``WIPE_Z``
-  and sweep towards +x over the first column with water left, until ≥ 90 % is wiped. Every
+  and sweep along y over the wet cells (to ``WIPE_OVERSHOOT`` beyond the farther one: the
+  towel wipes only while it moves), until ≥ 90 % is wiped. Every
   travel goes round the bottle (``BOTTLE_CLEARANCE`` from its axis).
 """
 
@@ -39,15 +42,17 @@ __all__ = ["ORACLE_GUIDES", "Plan", "ScriptedSolver", "plan", "run_solver"]
 XY_TOL = 0.018  # per axis, so that sign steps stopping in a 1.5 cm dead zone advance
 Z_TOL = 0.018
 HOVER_Z = 0.10
-GRASP_Z = {"towel": 0.012, "banana": 0.02}
+GRASP_Z = {"towel": 0.015, "banana": 0.015}
 LIFT_TCP = 0.15
 CARRY_Z = 0.13
 RELEASE_Z = 0.09
 WIPE_CARRY_Z = 0.10
 WIPE_Z = 0.015
+WIPE_OVERSHOOT = 0.03  # m past the wet cell aimed at
 PRESS_HOVER = SWITCH_TOP + 0.05
 PRESS_Z = SWITCH_TOP + TCP_ABOVE_TIPS - 0.03  # 3 cm down: past the latch, and beyond the dead zone
 BOTTLE_CLEARANCE = 0.13
+LAMP_CLEARANCE = 0.115  # from the middle of the lamp's pole and bulb: pole, shade and the hand
 WIPE_DONE = 0.9
 
 # The oracle VLM's table for this world (`vlmpc.vlm.knowledge.Guide`): follow the published
@@ -168,9 +173,18 @@ def plan(task: str, positions: dict[str, np.ndarray], table: TableState) -> Plan
     if task == "turn_on_lamp":
         s = pos["switch"]
         if table.lamp_on:
-            return Plan(_at(s, 0.16), 1, "switch", True, "rise from the switch")
-        if _off(ee, s) > XY_TOL:
-            return Plan(_at(s, PRESS_HOVER), 1, "switch", True, "above the switch")
+            if float(ee[2]) < 0.14:
+                return Plan(_at(s, 0.16), 1, "switch", True, "rise from the switch")
+            # back towards the robot: the camera faces it, so the hand no longer hides the bulb
+            back = np.array([max(float(s[0]) - 0.15, 0.3), float(s[1])])
+            return Plan(_at(back, 0.16), 1, "switch", True, "clear the view of the bulb")
+        if _off(ee, s) > XY_TOL:  # round the lamp's pole: the arm collides with it
+            lamp = 0.5 * (pos["lamp"][:2] + pos["bulb"][:2])
+            z = PRESS_HOVER
+            if np.linalg.norm(ee[:2] - lamp) < LAMP_CLEARANCE:
+                z = max(z, float(ee[2]))
+            via = _detour(ee[:2], s[:2], lamp, LAMP_CLEARANCE)
+            return Plan(_at(via, z), 1, "switch", True, "above the switch")
         return Plan(_at(s, PRESS_Z), 1, "switch", True, "press the switch")
     if task == "wipe_water":
         return _wipe_plan(table, pos, ee, held)
@@ -196,12 +210,15 @@ def _wipe_plan(table: TableState, pos: dict[str, np.ndarray], ee: np.ndarray, he
     if float(table.wiped.mean()) >= WIPE_DONE or not left.any():  # a water scene: cells exist
         return Plan(_at(ee, WIPE_CARRY_Z), 1, "water", True, "lift the towel off the patch")
     if np.all(np.abs(ee[:2] - w) <= h + 0.04):
+        # the towel wipes only while it slides: sweep along y (the towel's fold lies along x,
+        # as long as the patch) to beyond the wet cell farther from the tool; the cells it
+        # passes are wiped, so the farther side stays ahead until the sweep is done
         idx = np.flatnonzero(left)
-        i, j = idx // WATER_GRID, idx % WATER_GRID
-        k = int(np.argmin(i * 10 + np.abs(j - (WATER_GRID - 1) / 2)))
-        cx = w[0] + (i[k] - (WATER_GRID - 1) / 2) * WATER_CELL
-        cy = w[1] + (j[k] - (WATER_GRID - 1) / 2) * WATER_CELL
-        target = np.array([cx + 0.01, w[1] + 0.5 * (cy - w[1])])
+        offsets = np.stack([idx // WATER_GRID, idx % WATER_GRID], axis=1) - (WATER_GRID - 1) / 2
+        cells = w + offsets * WATER_CELL  # (K, 2) centres of the wet cells
+        lo, hi = float(cells[:, 1].min()), float(cells[:, 1].max())
+        y = hi + WIPE_OVERSHOOT if hi - ee[1] >= ee[1] - lo else lo - WIPE_OVERSHOOT
+        target = np.array([float(cells[:, 0].mean()), y])
         return Plan(_at(target, WIPE_Z), 1, "water", True, "wipe")
     if float(ee[2]) < WIPE_CARRY_Z - 0.03:
         return Plan(_at(ee, WIPE_CARRY_Z), 1, "water", True, "lift the towel")

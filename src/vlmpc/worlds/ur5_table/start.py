@@ -2,7 +2,8 @@
 
 Objects are drawn by `tasks.sample_layout`, the tool at z = 0.20 m near (0.45, 0); a draw that
 puts the hand over the bottle, or needs a tool pose the arm cannot reach, is re-drawn and
-counted (`Start.overlaps`, `Start.unreachable`). `place` then puts the world there.
+counted (`Start.overlaps`, `Start.unreachable`). `place` then puts the world there; the env
+re-draws (and counts as an overlap) a placement where the arm touches an object.
 """
 
 from __future__ import annotations
@@ -14,6 +15,7 @@ import mujoco as mj
 import numpy as np
 
 from vlmpc.worlds.ur5_table.kinematics import Q_SEED, DlsIK
+from vlmpc.worlds.ur5_table.mechanics import robot_touches_object
 from vlmpc.worlds.ur5_table.parts import Parts, show_lamp, show_wiped
 from vlmpc.worlds.ur5_table.scene import FINGER_OPEN
 from vlmpc.worlds.ur5_table.table_state import TableState
@@ -61,9 +63,12 @@ def draw_start(
         unreachable += 1
 
 
-def place(model: mj.MjModel, data: mj.MjData, parts: Parts, ik: DlsIK, start: Start) -> TableState:
+def place(
+    model: mj.MjModel, data: mj.MjData, parts: Parts, ik: DlsIK, start: Start
+) -> TableState | None:
     """Resets the physics, puts the objects and the arm at ``start``, lets the objects settle
-    on the table (0.2 s) and returns the fresh task state (tool target at the start)."""
+    on the table (0.2 s) and returns the fresh task state (tool target at the start); None
+    when the arm, so placed, touches an object (the start is to be re-drawn)."""
     m, d = model, data
     mj.mj_resetData(m, d)
     table = TableState()
@@ -82,6 +87,9 @@ def place(model: mj.MjModel, data: mj.MjData, parts: Parts, ik: DlsIK, start: St
     d.qpos[parts.finger_q] = FINGER_OPEN
     d.ctrl[6:8] = FINGER_OPEN
     table.tool_target = start.tool.copy()
+    mj.mj_forward(m, d)
+    if robot_touches_object(m, d, parts.contacts):
+        return None
     for _ in range(50):
         mj.mj_step(m, d)
     mj.mj_forward(m, d)

@@ -1,9 +1,10 @@
 """The state vector of the UR5 tabletop (`UR5TableEnv.get_state` / ``set_state``).
 
 MuJoCo's integration state and warm start (``STATE_SPEC``), then ``EXTRA`` values: the tool
-target (3), grip open (1), attached object (1: −1 none, else index in ``GRASPABLE``), its pose
-in the hand (7), lamp on (1), tablecloth index (1), water patch centre (2, a static body), wiped
-mask (``WATER_GRID``², zeros without water). Restoring it reproduces the world exactly.
+target (3), grip open (1), held object (1: −1 none, else index in ``GRASPABLE``; read off the
+contacts after each step), the seconds the task's goal has held at rest (1: −1 when it does not
+hold; `success`), lamp on (1), tablecloth index (1), water patch centre (2, a static body),
+wiped mask (``WATER_GRID``², zeros without water). Restoring it reproduces the world exactly.
 """
 
 from __future__ import annotations
@@ -11,13 +12,12 @@ from __future__ import annotations
 import mujoco as mj
 import numpy as np
 
-from vlmpc.worlds.ur5_table.mechanics import GRASPABLE
 from vlmpc.worlds.ur5_table.scene import TABLECLOTHS
 from vlmpc.worlds.ur5_table.table_state import N_CELLS, TableState
 
 __all__ = ["EXTRA", "N_CELLS", "STATE_SPEC", "pack_state", "unpack_state"]
 
-EXTRA = 3 + 1 + 1 + 7 + 1 + 1 + 2 + N_CELLS
+EXTRA = 3 + 1 + 1 + 1 + 1 + 1 + 2 + N_CELLS
 STATE_SPEC = mj.mjtState.mjSTATE_INTEGRATION | mj.mjtState.mjSTATE_WARMSTART
 
 
@@ -32,8 +32,7 @@ def pack_state(
     extra = np.concatenate(
         [
             table.tool_target,
-            [float(table.grip_open), float(table.attached)],
-            table.rel,
+            [float(table.grip_open), float(table.attached), table.settled],
             [float(table.lamp_on), float(tuple(TABLECLOTHS).index(tablecloth))],
             model.body("water").pos[:2] if water else np.zeros(2),
             table.wiped.astype(np.float64),
@@ -45,8 +44,8 @@ def pack_state(
 def unpack_state(
     model: mj.MjModel, data: mj.MjData, state: np.ndarray, water: bool
 ) -> tuple[TableState, str]:
-    """Puts the physics of ``state`` (from `pack_state`) into ``data``, the held object's weld
-    pose and the water patch into ``model``; returns the task state and the tablecloth's name.
+    """Puts the physics of ``state`` (from `pack_state`) into ``data`` and the water patch into
+    ``model``; returns the task state and the tablecloth's name.
 
     The caller shows the lamp, the wiped cells and the tablecloth, then runs ``mj_forward``.
     A wrong shape raises ValueError.
@@ -63,13 +62,10 @@ def unpack_state(
         tool_target=e[0:3].copy(),
         grip_open=bool(e[3] > 0.5),
         attached=round(float(e[4])),
-        rel=e[5:12].copy(),
-        lamp_on=bool(e[12] > 0.5),
-        wiped=np.asarray(e[16:] > 0.5, dtype=bool).copy(),
+        settled=float(e[5]),
+        lamp_on=bool(e[6] > 0.5),
+        wiped=np.asarray(e[10:] > 0.5, dtype=bool).copy(),
     )
-    if table.attached >= 0:  # eq_active came with the physics state; the weld pose did not
-        eq = model.equality(f"hold_{GRASPABLE[table.attached]}").id
-        model.eq_data[eq, 3:10] = table.rel
     if water:
-        model.body("water").pos[:2] = e[14:16]
-    return table, tuple(TABLECLOTHS)[round(float(e[13]))]
+        model.body("water").pos[:2] = e[8:10]
+    return table, tuple(TABLECLOTHS)[round(float(e[7]))]

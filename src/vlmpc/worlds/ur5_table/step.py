@@ -7,16 +7,16 @@ straight down with a fixed yaw) turns the target into six joint set-points, ramp
 first ``RAMP_SUBSTEPS`` of ``SUBSTEPS`` physics steps of ``TIMESTEP``. A target the arm cannot
 reach is replaced by the closest pose the IK finds. grip > 0 opens the jaws, ≤ 0 closes them.
 
-Grasping: closing the jaws (an open → closed change) while a graspable object's grasp point
-(banana: its centre, towel: its middle strip) lies between them welds it to the hand (a MuJoCo
-weld equality, activated with the current relative pose); opening releases it. The towel's
-outer strips swing on their hinges under the held middle strip. This stands in for friction
-grasps of thin cloth, which rigid jaws cannot pinch off a flat table.
+Grasping: grip ≤ 0 drives both fingers closed with the grip force (`scene.GRIP_FORCE`); an
+object between them is held by the pads' friction alone and drops when it slips out. After the
+control step the held object is read off the contacts (`mechanics.held_object`: both pads press
+on it) into ``TableState.attached``.
 
-Wiping: every ``WIPE_EVERY`` physics steps, a water cell whose centre is within
-``mechanics.WIPE_REACH`` of a towel strip (an oriented box) while the towel is held becomes
-wiped: it is hidden (alpha 0), so the tablecloth shows. The lamp latches on once its switch is
-pressed 8 mm deep; the bulb's material turns emissive and a spot light in the shade switches on.
+Wiping: every ``WIPE_EVERY`` physics steps, a water cell under a towel geom that presses on the
+table while it slides (`mechanics.pressed_cells`) becomes wiped: it is hidden (alpha 0), so the
+tablecloth shows. The lamp latches on once its switch is pressed 8 mm deep by a gripper geom in
+contact with it (`mechanics.switch_pushed`); the bulb's material turns emissive and a spot
+light in the shade switches on.
 
 A non-finite physics state (or MuJoCo's reset after a bad qpos, qvel or qacc) makes `advance`
 return None; the env then ends the episode: that step and every later one return
@@ -33,9 +33,9 @@ import numpy as np
 
 from vlmpc.robots.tool_space import METRES_PER_UNIT
 from vlmpc.worlds.ur5_table.kinematics import DlsIK
-from vlmpc.worlds.ur5_table.mechanics import GRASPABLE, find_grasp, set_welds, touched_cells
+from vlmpc.worlds.ur5_table.mechanics import held_object, pressed_cells, switch_pushed
 from vlmpc.worlds.ur5_table.parts import Parts, show_lamp, show_wiped
-from vlmpc.worlds.ur5_table.scene import FINGER_OPEN
+from vlmpc.worlds.ur5_table.scene import FINGER_OPEN, FINGER_PUSH
 from vlmpc.worlds.ur5_table.table_state import TableState
 from vlmpc.worlds.ur5_table.tasks import SWITCH_PRESSED
 
@@ -104,27 +104,27 @@ def advance(
     if err > REACH_TOL:  # out of reach: aim at the closest pose the IK found
         target = ik.fk(goal)
     table.tool_target = target
-    want_open = bool(act[3] > 0)
-    if table.grip_open and not want_open:
-        _try_grasp(m, d, parts, table)
-    elif want_open and not table.grip_open:
-        table.attached = -1
-        set_welds(m, d, tuple(parts.free), table.attached, table.rel)
-    table.grip_open = want_open
-    d.ctrl[6:8] = _finger_target(table)
+    table.grip_open = bool(act[3] > 0)
+    # open: to the full stroke; closed: aimed past closed, so the force limit sets the grip
+    d.ctrl[6:8] = FINGER_OPEN if table.grip_open else -FINGER_PUSH
     for k in range(substeps):
         d.ctrl[:6] = start + min(1.0, (k + 1) / ramp) * (goal - start)
-        mj.mj_step(m, d)
+        mj.mj_step(m, d)  # contacts, forces and poses in d are those of the step's start
         if parts.cells.size and (k + 1) % WIPE_EVERY == 0:
-            mj.mj_kinematics(m, d)
             _wipe(m, d, parts, table)
-        if parts.switch >= 0 and not table.lamp_on and d.qpos[parts.switch] <= SWITCH_PRESSED:
+        if (
+            parts.switch >= 0
+            and not table.lamp_on
+            and d.qpos[parts.switch] <= SWITCH_PRESSED
+            and switch_pushed(m, d, parts.contacts)
+        ):
             table.lamp_on = True
             show_lamp(m, parts, True)
     bad = _instability_warnings(d) > warn0
     if bad or not (np.isfinite(d.qpos).all() and np.isfinite(d.qvel).all()):
         return None
     mj.mj_forward(m, d)
+    table.attached = held_object(m, d, parts.contacts)
     return Motion(target=target, ik_error=err)
 
 
@@ -139,25 +139,9 @@ def _instability_warnings(data: mj.MjData) -> int:
     return sum(int(w[k].number) for k in kinds)
 
 
-def _finger_target(table: TableState) -> float:
-    if table.grip_open:
-        return FINGER_OPEN
-    if table.attached >= 0:  # rest the jaws on the held object
-        return 0.012 if GRASPABLE[table.attached] == "banana" else 0.0
-    return 0.0
-
-
-def _try_grasp(model: mj.MjModel, data: mj.MjData, parts: Parts, table: TableState) -> None:
-    found = find_grasp(model, data, parts.tcp, tuple(parts.free))
-    if found is not None:
-        table.attached, table.rel = found
-        set_welds(model, data, tuple(parts.free), table.attached, table.rel)
-
-
 def _wipe(model: mj.MjModel, data: mj.MjData, parts: Parts, table: TableState) -> None:
-    """Marks the cells a held towel touches (geom poses must be current)."""
-    if table.attached == GRASPABLE.index("towel"):
-        hit = touched_cells(model, data, parts.cells, parts.towel_geoms)
-        if np.any(hit & ~table.wiped):
-            table.wiped = np.asarray(table.wiped | hit, dtype=bool).copy()
-            show_wiped(model, parts, table.wiped)
+    """Marks the cells the towel presses on while it slides."""
+    hit = pressed_cells(model, data, parts.contacts, parts.cells)
+    if np.any(hit & ~table.wiped):
+        table.wiped = np.asarray(table.wiped | hit, dtype=bool).copy()
+        show_wiped(model, parts, table.wiped)

@@ -1,15 +1,17 @@
 """The four tasks of the UR5 tabletop world (paper Sec. V-C): names, wording, thresholds, starts.
 
-- ``grasp_towel``: the towel is held by the gripper and its middle strip is at least
-  ``LIFT_HEIGHT`` above the table.
-- ``put_banana``: sub-goals banana, then bowl; success = the banana rests inside the bowl (its
-  centre within ``BOWL_INNER_RADIUS`` − 1.5 cm of the bowl's axis and below the rim), it is not
-  held, and the gripper is open.
-- ``turn_on_lamp``: the push switch has been pressed (the lamp latches on) and the lit bulb shows
-  in the camera frame (at least ``BULB_MIN_PIXELS`` pixels of it in a segmentation render).
+- ``grasp_towel``: the towel is held clear of the table by the jaws pressing on it, its fold at
+  least ``LIFT_HEIGHT`` above the table.
+- ``put_banana``: sub-goals banana, then bowl; success = the banana rests inside the upright
+  bowl, released (no gripper geom touches it).
+- ``turn_on_lamp``: the push switch has been pressed by the gripper (the lamp latches on) and the
+  lit bulb shows in the camera frame (at least ``BULB_MIN_PIXELS`` pixels of it in a
+  segmentation render).
 - ``wipe_water``: sub-goals towel, then water; the bottle is the interference object; success =
   at least ``WIPE_FRACTION`` of the patch's cells wiped and the bottle upright (its axis within
-  ``BOTTLE_MAX_TILT_DEG`` of vertical).
+  ``BOTTLE_MAX_TILT_DEG`` of vertical) and at rest.
+
+Each goal must hold, with its objects at rest, for 0.5 s of simulated time (`success`).
 
 Starts: objects uniform on ``SPAWN_X`` × ``SPAWN_Y`` with minimum distances between them (a
 draw that breaks one is re-drawn and counted as "overlap"); the env then checks that the IK
@@ -42,9 +44,9 @@ __all__ = [
 
 TASKS: tuple[str, ...] = ("grasp_towel", "put_banana", "turn_on_lamp", "wipe_water")
 
-LIFT_HEIGHT = 0.10  # m, towel middle strip above the table
-WIPE_FRACTION = 0.6
-BOTTLE_MAX_TILT_DEG = 30.0
+LIFT_HEIGHT = 0.10  # m, the towel's fold above the table
+WIPE_FRACTION = 0.9
+BOTTLE_MAX_TILT_DEG = 10.0
 BULB_MIN_PIXELS = 2
 SWITCH_PRESSED = -0.008  # switch joint (m) at or below which the lamp latches on
 
@@ -124,8 +126,9 @@ def instructions(task: str, rng: np.random.Generator | None = None) -> str:
 def sample_layout(task: str, rng: np.random.Generator) -> tuple[dict[str, np.ndarray], int]:
     """Object poses (x, y, yaw) of one start; returns them and the draws rejected for overlap.
 
-    Yaws: towel and banana uniform in ±0.4 rad and ±π; the lamp faces the camera (±0.3 rad);
-    bowl, bottle and water patch 0.
+    Yaws: the towel uniform in ±0.4 rad; the banana within ±0.5 rad of lying along x, either
+    way round (the jaws close along y and span 85 mm: a banana lying along y is longer than
+    that); the lamp faces the camera (±0.3 rad); bowl, bottle and water patch 0.
     """
     objects = OBJECTS[check_task(task)]
     rejected = 0
@@ -134,8 +137,11 @@ def sample_layout(task: str, rng: np.random.Generator) -> tuple[dict[str, np.nda
         for name in objects:
             x = rng.uniform(*SPAWN_X)
             y = rng.uniform(*SPAWN_Y)
-            yaw = {"towel": 0.4, "banana": np.pi, "lamp": 0.3}.get(name, 0.0)
-            poses[name] = np.array([x, y, rng.uniform(-yaw, yaw) if yaw else 0.0])
+            yaw = {"towel": 0.4, "banana": 0.5, "lamp": 0.3}.get(name, 0.0)
+            turn = rng.uniform(-yaw, yaw) if yaw else 0.0
+            if name == "banana":
+                turn += np.pi * float(rng.integers(2))
+            poses[name] = np.array([x, y, turn])
         ok = all(
             np.linalg.norm(poses[a][:2] - poses[b][:2]) >= gap
             for pair, gap in MIN_GAP.items()
