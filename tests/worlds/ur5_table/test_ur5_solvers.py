@@ -90,6 +90,7 @@ def test_goal_generation_is_deterministic_and_verified(tmp_path):
     save_goals(tmp_path, a)
     c = load_goals(tmp_path, "turn_on_lamp")
     assert np.array_equal(c.goal_states, a.goal_states) and verify_goals(c) == []
+    assert c.demo_noise == a.demo_noise == 0.1
     with pytest.raises(FileNotFoundError):
         load_goals(tmp_path, "grasp_towel")
     with pytest.raises(ValueError, match="choose one of"):
@@ -97,6 +98,22 @@ def test_goal_generation_is_deterministic_and_verified(tmp_path):
     (tmp_path / "put_banana.npz").write_bytes(b"not a zip")
     with pytest.raises(ValueError, match="corrupt"):
         load_goals(tmp_path, "put_banana")
+
+
+def test_verify_re_runs_the_demonstration():
+    """A goal state that passes the success test but is not where the demonstration ends, or a
+    wrong step count, fails the check."""
+    goals, _ = generate_goals("put_banana", count=2, seed=1)
+    assert verify_goals(goals) == []
+    env = UR5TableEnv("put_banana", boxes=False)
+    env.reset(state=goals.goal_states[0])
+    env.render_enabled = False
+    for _ in range(3):  # later in the same settled scene: still a success, another state
+        assert env.step(np.array([0.0, 0.0, 0.0, 1.0])).success
+    goals.goal_states[0] = env.get_state()
+    goals.solve_steps[1] += 1
+    assert verify_goals(goals) == [0, 1]
+    env.close()
 
 
 @pytest.mark.parametrize("task", TASKS)

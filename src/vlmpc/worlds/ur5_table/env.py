@@ -56,7 +56,14 @@ from vlmpc.worlds.ur5_table.step import (
     advance,
 )
 from vlmpc.worlds.ur5_table.step import WIPE_EVERY as WIPE_EVERY
-from vlmpc.worlds.ur5_table.success import SETTLE_S, goal_holds, poses, settle, upright
+from vlmpc.worlds.ur5_table.success import (
+    HELD_AT_GOAL,
+    SETTLE_S,
+    goal_holds,
+    poses,
+    settle,
+    upright,
+)
 from vlmpc.worlds.ur5_table.success import banana_in_bowl as _banana_in_bowl
 from vlmpc.worlds.ur5_table.table_state import TableState
 from vlmpc.worlds.ur5_table.tasks import (
@@ -302,7 +309,7 @@ class UR5TableEnv(MujocoEnv):
             return self._failure(act, clipped)
         t0 = time.perf_counter()
         m, d = self.model, self.data
-        before = poses(m, d, self._moving())
+        before = poses(m, d, self._moving(), HELD_AT_GOAL.get(self.task, ()))
         motion = advance(m, d, self._parts, self._ik, self._table, act, self.substeps, self.ramp)
         if motion is None:  # back to the last finite state; the episode ends here
             self.set_state(self._last_good)

@@ -2,17 +2,22 @@
 
 Instance j of a task: the tablecloth of trial j (`tablecloth_for_trial`: a new colour every 10),
 a reset to a seeded random start (seeds drawn by `vlmpc.worlds.goal_demos.draw_instances`), then
-up to ``demo_steps`` steps of the scripted solver with Gaussian action noise. The rollout stops
-at the first state that passes the task's success test; that state is the goal state and its
-frame (``image_size``², default 64) the goal image, so every instance is solvable within the
-world's episode. Seeds whose rollout fails (or turns unstable) are skipped and counted.
-Everything is deterministic in (seed, task).
+up to ``demo_steps`` steps of the scripted solver with Gaussian action noise (its generator
+seeded by the reset seed). The rollout stops at the first state that passes the task's success
+test, which asks the goal to have held with the objects at rest for 0.5 s (`success`): the
+goal state is a settled scene, and its frame (``image_size``², default 64) the goal image. So
+every instance is solvable within the world's episode. Seeds whose rollout fails (or turns
+unstable) are skipped and counted. Everything is deterministic in (seed, task).
 
-File layout (format version 1, the fields of `vlmpc.worlds.robodesk.goals` plus the tablecloth
-and the instruction of each instance), one file per task::
+`verify_goals` re-runs each instance's demonstration from its start state (same tablecloth,
+noise and noise seed) and checks its outcome: success first at step ``solve_steps``, in a state
+equal to the stored goal state, which passes the success test when restored.
+
+File layout (format version 2: the fields of `vlmpc.worlds.robodesk.goals` plus the tablecloth
+and the instruction of each instance and the demonstration's noise), one file per task::
 
     DIR/<task>.npz
-        format_version  ()           int64, = 1
+        format_version  ()           int64, = 2
         task            ()           str
         seeds           (n,)         int64    reset seed of each instance
         start_states    (n, S)       float64  UR5TableEnv.get_state()
@@ -20,6 +25,7 @@ and the instruction of each instance), one file per task::
         goal_images     (n, H, W, 3) uint8
         solve_steps     (n,)         int64    solver steps the demonstration needed
         demo_steps      ()           int64    the demonstration's step limit
+        demo_noise      ()           float64  std of the demonstration's action noise
         tablecloths     (n,)         str      tablecloth colour of the instance
         instructions    (n,)         str      the reset's paraphrase
 """
@@ -48,7 +54,7 @@ __all__ = [
     "verify_goals",
 ]
 
-GOALS_FORMAT_VERSION = 1
+GOALS_FORMAT_VERSION = 2
 # (reset seed, start state, goal state, goal image, solve steps, tablecloth, instruction)
 _Row = tuple[int, np.ndarray, np.ndarray, np.ndarray, int, str, str]
 
@@ -66,6 +72,7 @@ class GoalSet:
     tablecloths: np.ndarray
     instructions: np.ndarray
     demo_steps: int = EPISODE_STEPS
+    demo_noise: float = 0.1
 
     def __len__(self) -> int:
         return int(self.seeds.shape[0])
@@ -92,19 +99,12 @@ def generate_goals(
     def demonstrate(s: int, kept: int) -> _Row | None:
         cloth = tablecloth_for_trial(kept)
         env.set_tablecloth(cloth)
-        env.render_enabled = False
-        obs = env.reset(seed=s)
+        env.reset(seed=s)
         start = env.get_state()
-        solver = ScriptedSolver(task, noise=noise, rng=np.random.default_rng(s))
-        for k in range(1, demo_steps + 1):
-            out = env.step(solver.act(obs))
-            obs = out.observation
-            if out.success:
-                env.render_enabled = True
-                return (s, start, env.get_state(), env.render(), k, cloth, env.instruction)
-            if out.info.get("unstable"):
-                return None
-        return None
+        k = _demonstrate(env, s, noise, demo_steps)
+        if k is None:
+            return None
+        return (s, start, env.get_state(), env.render(), k, cloth, env.instruction)
 
     try:
         rows, failures = draw_instances(
@@ -129,8 +129,28 @@ def generate_goals(
         np.array(cols[5]),
         np.array(cols[6]),
         demo_steps,
+        noise,
     )
     return goals, failures
+
+
+def _demonstrate(env: UR5TableEnv, seed: int, noise: float, demo_steps: int) -> int | None:
+    """Runs the noisy solver (noise seeded by ``seed``) from the env's current state; the step
+    of the first success (the env then in its goal state), or None."""
+    solver = ScriptedSolver(env.task, noise=noise, rng=np.random.default_rng(seed))
+    env.render_enabled = False
+    obs = env.observe()
+    try:
+        for k in range(1, demo_steps + 1):
+            out = env.step(solver.act(obs))
+            obs = out.observation
+            if out.success:
+                return k
+            if out.info.get("unstable"):
+                return None
+        return None
+    finally:
+        env.render_enabled = True
 
 
 def save_goals(directory: Path | str, goals: GoalSet) -> Path:
@@ -145,6 +165,7 @@ def save_goals(directory: Path | str, goals: GoalSet) -> Path:
         goal_images=goals.goal_images,
         solve_steps=goals.solve_steps,
         demo_steps=np.int64(goals.demo_steps),
+        demo_noise=np.float64(goals.demo_noise),
         tablecloths=goals.tablecloths,
         instructions=goals.instructions,
     )
@@ -159,7 +180,7 @@ def load_goals(directory: Path | str, task: str) -> GoalSet:
     redo = f"regenerate it with `vlmpc goals --env ur5_table --tasks {task}`"
     keys = (
         *("format_version", "task", "seeds", "start_states", "goal_states", "goal_images"),
-        *("solve_steps", "tablecloths", "instructions", "demo_steps"),
+        *("solve_steps", "tablecloths", "instructions", "demo_steps", "demo_noise"),
     )
     z = read_goal_archive(path, keys, GOALS_FORMAT_VERSION, redo)
     try:
@@ -173,6 +194,7 @@ def load_goals(directory: Path | str, task: str) -> GoalSet:
             z["tablecloths"],
             z["instructions"],
             int(z["demo_steps"]),
+            float(z["demo_noise"]),
         )
     except (TypeError, ValueError) as err:
         raise ValueError(f"corrupt goal file {path} ({err}); {redo}") from None
@@ -186,12 +208,22 @@ def load_goals(directory: Path | str, task: str) -> GoalSet:
 
 
 def verify_goals(goals: GoalSet) -> list[int]:
-    """Indices of instances whose goal state fails the task's success test."""
-    env = UR5TableEnv(goals.task, image_size=int(goals.goal_images.shape[1]))
+    """Indices of instances whose demonstration, re-run from the start state, does not reach
+    the stored goal state at step ``solve_steps``, or whose goal state fails the success test.
+    """
+    env = UR5TableEnv(goals.task, image_size=int(goals.goal_images.shape[1]), boxes=False)
     bad = []
-    for j in range(len(goals)):
-        env.reset(state=goals.goal_states[j])
-        if not env.is_success():
-            bad.append(j)
-    env.close()
+    try:
+        for j in range(len(goals)):
+            env.set_tablecloth(str(goals.tablecloths[j]))
+            env.reset(state=goals.start_states[j])
+            k = _demonstrate(env, int(goals.seeds[j]), goals.demo_noise, goals.demo_steps)
+            replayed = k == int(goals.solve_steps[j]) and np.array_equal(
+                env.get_state(), goals.goal_states[j]
+            )
+            env.reset(state=goals.goal_states[j])
+            if not (replayed and env.is_success()):
+                bad.append(j)
+    finally:
+        env.close()
     return bad

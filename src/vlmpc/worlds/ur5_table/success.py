@@ -6,8 +6,8 @@ succeeds once it has held for ``SETTLE_S`` of simulated time. Every goal asks th
 objects be at rest (`at_rest`: over the control step they moved slower than ``REST_SPEED`` and
 turned slower than ``REST_SPIN`` on average, measured from their poses at the step's start and
 end, so that the sub-millimetre chatter of a light object squeezed between the pads does not
-count as motion), so a banana still falling into the bowl or a bottle toppling after a knock is
-no success.
+count as motion; a held towel in the hand's frame: still in the jaws, however the arm moves), so
+a banana still falling into the bowl or a bottle toppling after a knock is no success.
 
 - ``grasp_towel``: both finger pads press on the towel (`mechanics.held_object`), no towel geom
   touches the table and the fold is at least ``tasks.LIFT_HEIGHT`` above it.
@@ -34,6 +34,7 @@ from vlmpc.worlds.ur5_table.tasks import BOTTLE_MAX_TILT_DEG, LIFT_HEIGHT, WIPE_
 
 __all__ = [
     "BOWL_MAX_TILT_DEG",
+    "HELD_AT_GOAL",
     "REST_SPEED",
     "REST_SPIN",
     "SETTLE_S",
@@ -50,26 +51,47 @@ SETTLE_S = 0.5  # s of simulated time the goal must hold
 REST_SPEED = 0.02  # m/s
 REST_SPIN = 0.5  # rad/s
 BOWL_MAX_TILT_DEG = 15.0
+# objects whose rest the goal measures in the hand's frame: held still in the jaws
+HELD_AT_GOAL: dict[str, tuple[str, ...]] = {"grasp_towel": ("towel",)}
 
 Poses = dict[str, tuple[np.ndarray, np.ndarray]]  # body -> (position (3,), quaternion (4,))
 
 
-def poses(model: mj.MjModel, data: mj.MjData, bodies: tuple[str, ...]) -> Poses:
-    """The world poses of ``bodies`` now (copies)."""
+def _pose(model: mj.MjModel, data: mj.MjData, body: str, in_hand: bool) -> tuple[np.ndarray, ...]:
+    """(position (3,), quaternion (4,)) of ``body`` in the world, or in the hand's frame."""
+    b = model.body(body).id
+    pos, quat = data.xpos[b].copy(), data.xquat[b].copy()
+    if not in_hand:
+        return pos, quat
+    h = model.body("hand").id
+    rot = data.xmat[h].reshape(3, 3)
+    q_inv, rel = np.empty(4), np.empty(4)
+    mj.mju_negQuat(q_inv, data.xquat[h])
+    mj.mju_mulQuat(rel, q_inv, quat)
+    return rot.T @ (pos - data.xpos[h]), rel
+
+
+def poses(
+    model: mj.MjModel, data: mj.MjData, bodies: tuple[str, ...], in_hand: tuple[str, ...] = ()
+) -> Poses:
+    """The poses of ``bodies`` now: in the world, those in ``in_hand`` in the hand's frame."""
     out: Poses = {}
     for name in bodies:
-        b = model.body(name).id
-        out[name] = (data.xpos[b].copy(), data.xquat[b].copy())
+        pos, quat = _pose(model, data, name, name in in_hand)
+        out[name] = (pos, quat)
     return out
 
 
-def at_rest(model: mj.MjModel, data: mj.MjData, before: Poses, body: str, dt: float) -> bool:
+def at_rest(
+    model: mj.MjModel, data: mj.MjData, before: Poses, body: str, dt: float, in_hand: bool = False
+) -> bool:
     """Whether ``body`` moved slower than ``REST_SPEED`` and turned slower than ``REST_SPIN`` on
-    average since its pose in ``before``, ``dt`` seconds ago."""
-    b = model.body(body).id
-    pos, quat = before[body]
-    speed = float(np.linalg.norm(data.xpos[b] - pos)) / dt
-    dot = min(1.0, abs(float(np.dot(data.xquat[b], quat))))
+    average since its pose in ``before``, ``dt`` seconds ago (in the hand's frame when
+    ``in_hand``: a held object at rest in the jaws, however the arm moves)."""
+    pos0, quat0 = before[body]
+    pos, quat = _pose(model, data, body, in_hand)
+    speed = float(np.linalg.norm(pos - pos0)) / dt
+    dot = min(1.0, abs(float(np.dot(quat, quat0))))
     spin = 2.0 * float(np.arccos(dot)) / dt
     return speed < REST_SPEED and spin < REST_SPIN
 
@@ -107,7 +129,7 @@ def goal_holds(
     m, d = model, data
 
     def rest(body: str) -> bool:
-        return at_rest(m, d, before, body, dt)
+        return at_rest(m, d, before, body, dt, in_hand=body in HELD_AT_GOAL.get(task, ()))
 
     if task == "grasp_towel":
         fold = float(d.xpos[m.body("towel").id][2])

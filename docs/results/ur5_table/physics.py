@@ -1,0 +1,112 @@
+"""The ur5_table world's contact physics: solver rates, cost per control step, frames.
+
+Run from the repository root (CPU only):
+
+    MUJOCO_GL=egl nice -n 10 .venv/bin/python docs/results/ur5_table/physics.py rates
+    MUJOCO_GL=egl nice -n 10 .venv/bin/python docs/results/ur5_table/physics.py cost
+    MUJOCO_GL=egl nice -n 10 .venv/bin/python docs/results/ur5_table/physics.py frames
+
+``frames`` writes ``docs/results/ur5_table/frames/<task>_<start|grasp|success>_<64|256>.png``:
+the scripted solver's episode from seed 0 (its start, the first step a grasp holds, or for the
+lamp the first step its switch is pressed, and the success step).
+"""
+
+from __future__ import annotations
+
+import os
+import sys
+import time
+from pathlib import Path
+
+os.environ.setdefault("MUJOCO_GL", "egl")
+
+import numpy as np
+from PIL import Image
+
+from vlmpc.worlds.ur5_table.env import EPISODE_STEPS, TASKS, UR5TableEnv, tablecloth_for_trial
+from vlmpc.worlds.ur5_table.solvers import ScriptedSolver, run_solver
+
+FRAMES = Path(__file__).resolve().parent / "frames"
+
+
+def rates(trials: int = 30) -> None:
+    """Scripted-solver success on seeds 0..trials-1 (tablecloth of trial j), render off."""
+    for task in TASKS:
+        env = UR5TableEnv(task, boxes=False)
+        env.render_enabled = False
+        t0 = time.perf_counter()
+        wins, steps = 0, []
+        for j in range(trials):
+            env.set_tablecloth(tablecloth_for_trial(j))
+            ok, k = run_solver(env, seed=j, max_steps=EPISODE_STEPS)
+            wins += ok
+            if ok:
+                steps.append(k)
+        print(
+            f"{task}: {wins}/{trials} = {100 * wins / trials:.1f} % within {EPISODE_STEPS} steps; "
+            f"steps to success mean {np.mean(steps):.1f} max {max(steps)}; "
+            f"rejected starts {env.rejected_starts}; {time.perf_counter() - t0:.1f} s",
+            flush=True,
+        )
+        env.close()
+
+
+def cost(seeds: int = 3) -> None:
+    """Per control step under the solver's actions (seeds 0..seeds-1, whole episodes): physics
+    (IK, 25 physics steps, contact queries, goal test), RGB frame at 64 and 256 px, and the
+    privileged information (solver waypoint, segmentation boxes); least / median, ms."""
+    for task in TASKS:
+        row = []
+        for size in (64, 256):
+            env = UR5TableEnv(task, image_size=size)
+            acc: dict[str, list[float]] = {"physics": [], "render": [], "privileged": []}
+            for seed in range(seeds):
+                obs = env.reset(seed=seed)
+                solver = ScriptedSolver(task)
+                for _ in range(EPISODE_STEPS):
+                    out = env.step(solver.act(obs))
+                    obs = out.observation
+                    for k in acc:
+                        acc[k].append(out.info["timing"][k])
+                    if out.success:
+                        break
+            env.close()
+            keys = ("physics", "render") if size == 256 else tuple(acc)
+            row.append(
+                f"{size}px "
+                + ", ".join(
+                    f"{k} {1e3 * np.min(acc[k]):.2f}/{1e3 * np.median(acc[k]):.2f}" for k in keys
+                )
+            )
+        print(f"{task}: {'; '.join(row)} (n={len(acc['physics'])} steps)", flush=True)
+
+
+def frames(seed: int = 0) -> None:
+    """The start, a grasp (lamp: the press) and the success of each task, 64 and 256 px."""
+    FRAMES.mkdir(exist_ok=True)
+    for task in TASKS:
+        env = UR5TableEnv(task, image_size=64, boxes=False)
+        obs = env.reset(seed=seed)
+        shots = {"start": env.get_state()}
+        solver = ScriptedSolver(task)
+        for _ in range(EPISODE_STEPS):
+            out = env.step(solver.act(obs))
+            obs = out.observation
+            moment = env.lamp_on if task == "turn_on_lamp" else env.held() is not None
+            if "grasp" not in shots and moment:
+                shots["grasp"] = env.get_state()
+            if out.success:
+                shots["success"] = env.get_state()
+                break
+        for name, state in shots.items():
+            env.set_state(state)
+            for size in (64, 256):
+                path = FRAMES / f"{task}_{name}_{size}.png"
+                Image.fromarray(env.render(size)).save(path, optimize=True)
+        print(f"{task}: {', '.join(shots)} -> {FRAMES}", flush=True)
+        env.close()
+
+
+if __name__ == "__main__":
+    what = sys.argv[1] if len(sys.argv) > 1 else "rates"
+    {"rates": rates, "cost": cost, "frames": frames}[what]()
