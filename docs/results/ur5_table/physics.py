@@ -4,6 +4,7 @@ Run from the repository root (CPU only):
 
     MUJOCO_GL=egl nice -n 10 .venv/bin/python docs/results/ur5_table/physics.py rates
     MUJOCO_GL=egl nice -n 10 .venv/bin/python docs/results/ur5_table/physics.py cost
+    MUJOCO_GL=egl nice -n 10 .venv/bin/python docs/results/ur5_table/physics.py towel
     MUJOCO_GL=egl nice -n 10 .venv/bin/python docs/results/ur5_table/physics.py frames
 
 ``frames`` writes ``docs/results/ur5_table/frames/<task>_<start|grasp|success>_<64|256>.png``:
@@ -81,6 +82,32 @@ def cost(seeds: int = 3) -> None:
         print(f"{task}: {'; '.join(row)} (n={len(acc['physics'])} steps)", flush=True)
 
 
+def towel(repeats: int = 5, steps: int = 20) -> None:
+    """Physics per 0.1 s control step (25 steps of 4 ms, arm still, objects resting) of the
+    towel scenes with the world's articulated towel and with a MuJoCo flex grid (9 × 8
+    vertices), least of ``repeats`` runs of ``steps`` control steps, ms."""
+    import mujoco as mj
+
+    from vlmpc.worlds.ur5_table.scene import OBJECTS, TABLECLOTHS, build_mjcf
+
+    for task in ("grasp_towel", "wipe_water"):
+        row = []
+        for kind in ("articulated", "flex"):
+            xml = build_mjcf(OBJECTS[task], TABLECLOTHS["grey"], 0.004, kind)
+            model = mj.MjModel.from_xml_string(xml)
+            data = mj.MjData(model)
+            for _ in range(25):
+                mj.mj_step(model, data)
+            best = np.inf
+            for _ in range(repeats):
+                t0 = time.perf_counter()
+                for _ in range(steps * 25):
+                    mj.mj_step(model, data)
+                best = min(best, (time.perf_counter() - t0) / steps)
+            row.append(f"{kind} {1e3 * best:.2f} ms")
+        print(f"{task}: {', '.join(row)}", flush=True)
+
+
 def frames(seed: int = 0) -> None:
     """The start, a grasp (lamp: the press) and the success of each task, 64 and 256 px."""
     FRAMES.mkdir(exist_ok=True)
@@ -109,4 +136,4 @@ def frames(seed: int = 0) -> None:
 
 if __name__ == "__main__":
     what = sys.argv[1] if len(sys.argv) > 1 else "rates"
-    {"rates": rates, "cost": cost, "frames": frames}[what]()
+    {"rates": rates, "cost": cost, "towel": towel, "frames": frames}[what]()

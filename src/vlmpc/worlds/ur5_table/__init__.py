@@ -4,7 +4,7 @@ Four tasks (`ur5_table.tasks.TASKS`) with goal images and language instructions;
 of ``goals/ur5_table/<task>.npz`` (its start state, goal image, tablecloth colour — a new one
 every 10 instances — and instruction paraphrase). Actions are `TOOL_SPACE` (3 cm of tool motion
 a unit); observations 64 px (the goal images'). An episode has at most ``EPISODE_STEPS`` = 60 env
-steps: the scripted solvers need 10–43 (docs/results/ur5_table). The env is
+steps: the scripted solvers need at most 48 (docs/results/ur5_table/physics.md). The env is
 `vlmpc.worlds.ur5_table.env` (imported only when a world is built: this module loads no physics).
 """
 

@@ -195,7 +195,7 @@ def _towel_flex() -> str:
         '<flexcomp name="towel" type="grid" count="9 8 1" spacing="0.01875 0.02 0.02" '
         'pos="0.5 0 0.004" radius="0.003" dim="2" mass="0.06" rgba="0.85 0.30 0.35 1">'
         '<edge equality="true" damping="0.001"/>'
-        '<contact condim="3" selfcollide="none" contype="1" conaffinity="1"/></flexcomp>'
+        '<contact condim="3" selfcollide="none" contype="1" conaffinity="3"/></flexcomp>'
     )
 
 

@@ -4,7 +4,7 @@
 ``obs.image``):
 
 - "world" = "ur5_table", "task", "instruction", "tablecloth";
-- "positions": (3,) arrays of the task's objects ("towel" = its middle strip, "water" = the
+- "positions": (3,) arrays of the task's objects ("towel" = its fold, "water" = the
   patch centre), "switch" and "bulb" (lamp), "end_effector" (the tcp), "tool_target" (the
   commanded tcp) and the scripted solver's "subgoal_next";
 - "subgoal_object" (the entity boxed as s_t), "subgoal_grip" (0 open, 1 closed),
