@@ -3,6 +3,7 @@
 from __future__ import annotations
 
 import os
+from dataclasses import replace
 
 os.environ.setdefault("MUJOCO_GL", "egl")
 
@@ -12,7 +13,13 @@ import pytest
 from vlmpc.types import Task
 from vlmpc.vlm.oracle import OracleVLM
 from vlmpc.worlds.ur5_table.env import EPISODE_STEPS, TASKS, UR5TableEnv, tablecloth_for_trial
-from vlmpc.worlds.ur5_table.goals import generate_goals, load_goals, save_goals, verify_goals
+from vlmpc.worlds.ur5_table.goals import (
+    GoalSet,
+    generate_goals,
+    load_goals,
+    save_goals,
+    verify_goals,
+)
 from vlmpc.worlds.ur5_table.solvers import ORACLE_GUIDES, ScriptedSolver, run_solver
 
 
@@ -116,14 +123,39 @@ def test_verify_re_runs_the_demonstration():
     env.close()
 
 
-@pytest.mark.parametrize("task", TASKS)
-def test_shipped_goal_files_pass_their_success_tests(task):
-    root = os.path.join(os.path.dirname(__file__), "..", "..", "..", "goals", "ur5_table")
-    if not os.path.exists(os.path.join(root, f"{task}.npz")):
+SHIPPED = os.path.join(os.path.dirname(__file__), "..", "..", "..", "goals", "ur5_table")
+
+
+def _shipped(task: str) -> GoalSet:
+    if not os.path.exists(os.path.join(SHIPPED, f"{task}.npz")):
         pytest.skip("goal files not generated")
-    goals = load_goals(root, task)
-    assert len(goals) == 30 and verify_goals(goals) == []
+    return load_goals(SHIPPED, task)
+
+
+@pytest.mark.parametrize("task", TASKS)
+def test_shipped_goal_files_replay_their_demonstrations(task):
+    """Three instances a task here (one a tablecloth); all 30 in the slow test below."""
+    goals = _shipped(task)
+    assert len(goals) == 30
     assert [str(c) for c in goals.tablecloths] == [tablecloth_for_trial(j) for j in range(30)]
+    rows = [0, 15, 29]
+    part = replace(
+        goals,
+        **{
+            name: getattr(goals, name)[rows]
+            for name in (
+                *("seeds", "start_states", "goal_states", "goal_images", "solve_steps"),
+                *("tablecloths", "instructions"),
+            )
+        },
+    )
+    assert verify_goals(part) == []
+
+
+@pytest.mark.slow
+@pytest.mark.parametrize("task", TASKS)
+def test_every_shipped_goal_instance_replays(task):
+    assert verify_goals(_shipped(task)) == []
 
 
 @pytest.mark.slow
