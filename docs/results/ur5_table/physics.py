@@ -5,6 +5,7 @@ Run from the repository root (CPU only):
     MUJOCO_GL=egl nice -n 10 .venv/bin/python docs/results/ur5_table/physics.py rates
     MUJOCO_GL=egl nice -n 10 .venv/bin/python docs/results/ur5_table/physics.py cost
     MUJOCO_GL=egl nice -n 10 .venv/bin/python docs/results/ur5_table/physics.py towel
+    MUJOCO_GL=egl nice -n 10 .venv/bin/python docs/results/ur5_table/physics.py flex
     MUJOCO_GL=egl nice -n 10 .venv/bin/python docs/results/ur5_table/physics.py frames
 
 ``frames`` writes ``docs/results/ur5_table/frames/<task>_<start|grasp|success>_<64|256>.png``:
@@ -108,6 +109,64 @@ def towel(repeats: int = 5, steps: int = 20) -> None:
         print(f"{task}: {', '.join(row)}", flush=True)
 
 
+def flex_pinch() -> None:
+    """A probe, outside the world: the flex towel (9 × 8 vertices) flat on the table under the
+    open jaws at (0.5, 0); close with the fingertips 2 mm and 2.1 cm above the table, lift 14 cm,
+    hold 0.5 s; the cloth's lowest and highest vertex, the pads' normal force on it, the cost."""
+    import mujoco as mj
+
+    from vlmpc.worlds.ur5_table.kinematics import Q_SEED, DlsIK
+    from vlmpc.worlds.ur5_table.scene import (
+        FINGER_OPEN,
+        FINGER_PUSH,
+        TABLECLOTHS,
+        TCP_ABOVE_TIPS,
+        build_mjcf,
+    )
+
+    for tip in (0.002, 0.021):
+        model = mj.MjModel.from_xml_string(
+            build_mjcf(("towel",), TABLECLOTHS["grey"], 0.004, "flex")
+        )
+        data = mj.MjData(model)
+        ik = DlsIK(model)
+        arm = np.array([model.joint(f"j{i}").qposadr[0] for i in range(1, 7)])
+        fingers = np.array([model.joint(f"finger_{s}").qposadr[0] for s in ("left", "right")])
+
+        q, _ = ik.solve(np.array([0.5, 0.0, 0.15]), Q_SEED, 80)
+        data.qpos[arm], data.ctrl[:6] = q, q
+        data.qpos[fingers], data.ctrl[6:8] = FINGER_OPEN, FINGER_OPEN
+        for _ in range(100):
+            mj.mj_step(model, data)
+        grasp_z = tip + TCP_ABOVE_TIPS
+        t0 = time.perf_counter()
+        plan = [(z, True) for z in np.linspace(0.15, grasp_z, 6)] + [(grasp_z, False)] * 2
+        plan += [(z, False) for z in np.linspace(grasp_z, 0.15, 6)] + [(0.15, False)] * 5
+        for z, grip_open in plan:
+            q, _ = ik.solve(np.array([0.5, 0.0, z]), data.ctrl[:6].copy(), 80)
+            start = data.ctrl[:6].copy()
+            data.ctrl[6:8] = FINGER_OPEN if grip_open else -FINGER_PUSH
+            for k in range(25):
+                data.ctrl[:6] = start + min(1.0, (k + 1) / 15) * (q - start)
+                mj.mj_step(model, data)
+        per_step = (time.perf_counter() - t0) / len(plan)
+        pads = (model.geom("finger_left").id, model.geom("finger_right").id)
+        force, pad_force = np.zeros(6), [0.0, 0.0]
+        for i in range(data.ncon):
+            c = data.contact[i]
+            for j, g in enumerate(pads):
+                if g in (c.geom1, c.geom2):
+                    mj.mj_contactForce(model, data, i, force)
+                    pad_force[j] += float(force[0])
+        z = data.flexvert_xpos[:, 2]
+        print(
+            f"tips {100 * tip:.1f} cm up: cloth z {z.min():.3f}..{z.max():.3f} m after the lift, "
+            f"pads {pad_force[0]:.1f} / {pad_force[1]:.1f} N, {1e3 * per_step:.1f} ms a control "
+            "step",
+            flush=True,
+        )
+
+
 def frames(seed: int = 0) -> None:
     """The start, a grasp (lamp: the press) and the success of each task, 64 and 256 px."""
     FRAMES.mkdir(exist_ok=True)
@@ -136,4 +195,5 @@ def frames(seed: int = 0) -> None:
 
 if __name__ == "__main__":
     what = sys.argv[1] if len(sys.argv) > 1 else "rates"
-    {"rates": rates, "cost": cost, "towel": towel, "frames": frames}[what]()
+    jobs = {"rates": rates, "cost": cost, "towel": towel, "flex": flex_pinch, "frames": frames}
+    jobs[what]()
