@@ -361,31 +361,24 @@ def planner_fields(config: object = None, prefix: str = "") -> dict[str, tuple[t
 def apply_overrides(config: PlannerConfig, overrides: Mapping[str, object]) -> PlannerConfig:
     """``config`` with dotted overrides applied, each value validated against its field's type.
 
-    Values may be given as their type or as text ("0.3", "0.3,0.3" for a tuple, "none"); a key
-    that names no parameter or a value of the wrong type raises ValueError naming both.
+    Values may be given as their type or as text ("0.3", "0.3,0.3" for a tuple, "none"), read
+    by `vlmpc.values.parse_value`, the one validator of option values; a key that names no
+    parameter, a value of the wrong form or out of its field's range raises a one-line
+    ValueError naming the flag ``--planner.<key>``.
     """
-    from pydantic import TypeAdapter, ValidationError
+    from vlmpc.values import parse_value
 
     known = planner_fields(config)
     for key, raw in overrides.items():
         if key not in known:
             raise ValueError(
-                f"planner override {key!r} names no planner parameter; known: {', '.join(known)}"
+                f"--planner.{key} names no planner parameter; known: {', '.join(known)}"
             )
-        hint = known[key][0]
-        value = raw
-        if isinstance(raw, str):
-            text = raw.strip()
-            if text.lower() in ("none", "null"):
-                value = None
-            elif "tuple" in str(hint) and not text.startswith(("[", "(")):
-                value = [part.strip() for part in text.split(",") if part.strip()]
+        value = parse_value(known[key][0], raw, f"--planner.{key}")
         try:
-            value = TypeAdapter(hint).validate_python(value, strict=False)
-        except ValidationError as err:
-            first = err.errors()[0]["msg"]
-            raise ValueError(f"planner override {key}={raw!r}: {first}") from None
-        config = _replace_path(config, key.split("."), value)
+            config = _replace_path(config, key.split("."), value)
+        except ValueError as err:  # the field's range, from the config's __post_init__
+            raise ValueError(f"--planner.{key} {raw!r}: {err}") from None
     return config
 
 

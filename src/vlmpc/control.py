@@ -55,6 +55,9 @@ class StepRecord:
         applied: the action the robot actually sent (A,), when the env says (robots), else None.
         interventions: the robot's safety interventions reported with this step (dicts of
             `vlmpc.robots.limits.Intervention.to_dict`).
+        observation: the observation the action was taken from (O_t; the reset observation
+            for the zero step), or None.
+        next_observation: the observation after the step, or None.
     """
 
     step: int
@@ -68,6 +71,8 @@ class StepRecord:
     plan: PlanResult | None = None
     applied: np.ndarray | None = None
     interventions: list[dict[str, Any]] = field(default_factory=list)
+    observation: Observation | None = None
+    next_observation: Observation | None = None
 
 
 @dataclass
@@ -154,7 +159,6 @@ def run_episode(
         if first_zero_action:
             start = time.perf_counter()
             outcome = env.step(space.zeros())
-            obs = outcome.observation
             record(
                 StepRecord(
                     0,
@@ -163,8 +167,11 @@ def run_episode(
                     outcome.success,
                     {"env": time.perf_counter() - start},
                     **_robot_fields(outcome.info),
+                    observation=obs,
+                    next_observation=outcome.observation,
                 )
             )
+            obs = outcome.observation
             detail = outcome.info.get("safety_stop")
         prev_image = obs.image
         mu_sub = planner.initial_mu_sub()
@@ -183,6 +190,7 @@ def run_episode(
             outcome = env.step(plan.action)
             env_s = time.perf_counter() - start
             past = np.stack([past[1], plan.action])
+            shown = obs
             prev_image, obs, mu_sub = obs.image, outcome.observation, next_mu_sub
             world_notes = ["the world went unstable"] if outcome.info.get("unstable") else []
             record(
@@ -197,6 +205,8 @@ def run_episode(
                     w_pixel=plan.w_pixel,
                     plan=plan if keep_plans else None,
                     **_robot_fields(outcome.info),
+                    observation=shown,
+                    next_observation=obs,
                 )
             )
             detail = outcome.info.get("safety_stop")

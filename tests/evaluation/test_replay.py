@@ -22,15 +22,17 @@ def toy_record(tmp_path_factory: pytest.TempPathFactory) -> tuple[Path, list[np.
         EpisodeConfig(env="toy", task="reach", num_samples=6, horizon=2, max_steps=5)
     )
     executed: list[np.ndarray] = []
+    states: list[np.ndarray] = []
     step = episode.env.step
 
     def logging_step(action: np.ndarray) -> Any:
         executed.append(np.array(action, copy=True))
-        return step(action)
+        outcome = step(action)
+        states.append(outcome.observation.state.copy())
+        return outcome
 
     episode.env.step = logging_step  # type: ignore[method-assign]
     summary = play(episode, plans=False)
-    states = [obs.state.copy() for obs in episode.env.observations[1:]]
     episode.close()
     path = tmp_path_factory.mktemp("toy") / "episode.json"
     path.write_text(json.dumps(summary, indent=1), encoding="utf-8")

@@ -3,10 +3,11 @@
 Every field of every registered robot's config (`vlmpc.robots.registry.RobotSpec.config`) is
 one flag ``--robot-<field-with-dashes>`` (or the field's ``flag`` metadata), its help from the
 field's ``help`` metadata, the robots that take it and its default (a field name that several
-robots share is one flag). `robot_config` builds the chosen robot's config from the flags given:
-each value is converted by the field's type (int, float, str, bool, a tuple written
-``x,y,z``), and a flag of another robot is refused with the chosen robot's own. The config's
-``__post_init__`` validates the values. This is the same derivation as the run options'
+robots share is one flag). `robot_config` builds the chosen robot's config from the values given
+(``robot.<field>`` keys, from flags or from ``--config``'s ``[robot]`` table): each is converted
+by `vlmpc.values.parse_value`, the converter of every option (int, float, str, bool, a tuple
+written ``x,y,z``), and a field of another robot is refused with the chosen robot's own. The
+config's ``__post_init__`` validates the values. This is the same derivation as the run options'
 (`vlmpc.commands.options`), one level down: flags come from fields, never written by hand.
 """
 
@@ -17,12 +18,13 @@ import dataclasses
 import typing
 from typing import Any
 
-from vlmpc.commands.options import cli_fields
+from vlmpc.commands.options import ROBOT_PREFIX, cli_fields
 from vlmpc.robots.registry import RobotSpec, get_robot, robot_names
+from vlmpc.values import parse_value
 
 __all__ = ["DEST_PREFIX", "add_robot_flags", "given_robot_flags", "robot_config", "robot_flag"]
 
-DEST_PREFIX = "robot."  # the argparse dest of field f is "robot.f"
+DEST_PREFIX = ROBOT_PREFIX  # the argparse dest of field f is "robot.f"
 
 
 def robot_flag(f: dataclasses.Field[Any]) -> str:
@@ -54,17 +56,15 @@ def _shown(value: Any) -> str:
     return repr(value)
 
 
-def given_robot_flags(args: argparse.Namespace) -> dict[str, str]:
-    """field name -> the text given, for the robot flags on the command line."""
-    return {
-        key[len(DEST_PREFIX) :]: value
-        for key, value in vars(args).items()
-        if key.startswith(DEST_PREFIX)
-    }
+def given_robot_flags(given: argparse.Namespace | dict[str, Any]) -> dict[str, Any]:
+    """field name -> the value given, for the robot fields on the command line (a Namespace)
+    or among the keys `vlmpc.commands.options.given_options` gathered (a dict)."""
+    items = vars(given).items() if isinstance(given, argparse.Namespace) else given.items()
+    return {key[len(DEST_PREFIX) :]: value for key, value in items if key.startswith(DEST_PREFIX)}
 
 
-def robot_config(spec: RobotSpec, given: dict[str, str]) -> Any:
-    """``spec``'s config from the robot flags ``given`` (field name -> text)."""
+def robot_config(spec: RobotSpec, given: dict[str, Any]) -> Any:
+    """``spec``'s config from the robot fields ``given`` (field name -> text or file value)."""
     own = {f.name: f for f in cli_fields(spec.config)}
     foreign = [name for name in given if name not in own]
     if foreign:
@@ -72,32 +72,5 @@ def robot_config(spec: RobotSpec, given: dict[str, str]) -> Any:
         options = ", ".join(robot_flag(f) for f in own.values()) or "none"
         raise ValueError(f"{flags}: not an option of robot {spec.name!r} (its options: {options})")
     hints = typing.get_type_hints(spec.config)
-    values = {n: _convert(hints[n], text, robot_flag(own[n])) for n, text in given.items()}
+    values = {n: parse_value(hints[n], raw, robot_flag(own[n])) for n, raw in given.items()}
     return spec.make_config(**values)
-
-
-def _convert(hint: Any, text: str, flag: str) -> Any:
-    """``text`` as a value of type ``hint``; a ValueError names ``flag`` and the form."""
-    options = [a for a in typing.get_args(hint) if a is not type(None)]
-    if type(None) in typing.get_args(hint):
-        if text.strip().lower() == "none":
-            return None
-        hint = options[0] if len(options) == 1 else hint
-    try:
-        if typing.get_origin(hint) is tuple:
-            items = typing.get_args(hint)
-            parts = [p.strip() for p in text.split(",")]
-            if items and items[-1] is not Ellipsis and len(parts) != len(items):
-                raise ValueError(f"{len(items)} comma-separated values")
-            kind = items[0] if items else str
-            return tuple(kind(p) for p in parts)
-        if hint is bool:
-            if text.lower() not in ("true", "false", "1", "0", "yes", "no"):
-                raise ValueError("true or false")
-            return text.lower() in ("true", "1", "yes")
-        if hint in (int, float, str):
-            return hint(text)
-    except ValueError as err:
-        want = getattr(hint, "__name__", str(hint))
-        raise ValueError(f"{flag} {text!r}: expected {want} ({err})") from None
-    return text

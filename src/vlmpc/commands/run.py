@@ -51,10 +51,13 @@ from vlmpc.commands.options import (
     add_config_flag,
     add_dataclass_flags,
     add_planner_flags,
+    cli_fields,
     collect_options,
+    given_options,
+    typed_options,
 )
 from vlmpc.commands.robot_flags import add_robot_flags, given_robot_flags, robot_config
-from vlmpc.evaluation.options import EpisodeConfig, RunOptions
+from vlmpc.evaluation.options import EpisodeConfig, RobotOptions, RunOptions
 from vlmpc.robots.registry import robot_names
 
 
@@ -74,19 +77,10 @@ def add_arguments(p: argparse.ArgumentParser) -> None:
     p.add_argument("--out", default="runs/run", help="output directory (default runs/run)")
     p.add_argument("--no-figures", action="store_true", help="skip the per-step PNGs")
     robot = p.add_argument_group(
-        "a robot (vlmpc.robots): the same planner on hardware; --robot-* come from the robot's "
-        "config (vlmpc.robots.registry)"
+        f"a robot (vlmpc.robots: {' | '.join(robot_names())}): the same planner on hardware; "
+        "--robot-* come from the robot's config (vlmpc.robots.registry)"
     )
-    robot.add_argument(
-        "--robot", default=None, help=f"robot name: {' | '.join(robot_names())} (default: simulate)"
-    )
-    robot.add_argument(
-        "--camera", default=None, help="opencv:INDEX | opencv:FILE | realsense[:SERIAL]"
-    )
-    robot.add_argument(
-        "--dry-run", action="store_true", help="connect, observe and plan; print, never send"
-    )
-    robot.add_argument("--goal-image", default=None, help="goal image file (same camera)")
+    add_dataclass_flags(robot, RobotOptions)
     add_robot_flags(robot)
 
 
@@ -97,57 +91,58 @@ def episode_config(args: argparse.Namespace, **overrides: Any) -> EpisodeConfig:
     return EpisodeConfig(**fields)
 
 
-def _robot_episode(args: argparse.Namespace, figures: bool) -> tuple[Any, Any]:
-    """The robot's episode (not yet connected) and the robot (a `SafeRobot` for real arms)."""
-    from vlmpc.evaluation.robot_run import (
-        build_robot_episode,
-        check_robot_options,
-        read_goal_image,
-    )
-    from vlmpc.robots.registry import get_robot, make_robot
+def run_configs(args: argparse.Namespace) -> tuple[EpisodeConfig, RobotOptions | None]:
+    """The episode and the robot (None: simulate) that the parsed options describe: `vlmpc
+    run`'s options gathered once (flags and ``--config``) and validated once, each by
+    `vlmpc.values.parse_value` and its config (`vlmpc.commands.options`)."""
+    from vlmpc.robots.registry import get_robot
 
-    spec = get_robot(args.robot)
-    robot_conf = robot_config(spec, given_robot_flags(args))
-    overrides: dict[str, Any] = {"goal": "image" if args.goal_image else "language"}
-    if "env" not in collect_options(args, EpisodeConfig) and spec.twin is not None:
-        overrides["env"] = spec.twin  # the robot's simulated twin
-    config = episode_config(args, **overrides)
-    check_robot_options(config, args.goal_image is not None)
-    size = config.world.image_size
-    goal, note = read_goal_image(args.goal_image, size) if args.goal_image else (None, {})
-    robot = make_robot(
-        args.robot,
-        robot_conf,
-        args.camera,
-        dry_run=args.dry_run,
-        image_size=(size, size),
-        echo=print if args.dry_run else None,
-    )
-    return build_robot_episode(config, robot, goal, keep_videos=figures, goal_note=note), robot
+    own = cli_fields(RobotOptions)
+    names = [*EpisodeConfig.__dataclass_fields__, *(f.name for f in own)]
+    given = given_options(args, names, tables=("planner", "robot"))
+    chosen = typed_options({f.name: given[f.name] for f in own if f.name in given}, RobotOptions)
+    fields = given_robot_flags(given)
+    episode = typed_options(given, EpisodeConfig)
+    if chosen.get("robot") is None:
+        named = [f"--robot-{n.replace('_', '-')}" for n in fields]
+        named += [f"--{f.replace('_', '-')}" for f in ("camera", "goal_image") if chosen.get(f)]
+        named += ["--dry-run"] if chosen.get("dry_run") else []
+        if named:
+            raise ValueError(f"{named[0]} needs --robot")
+        return EpisodeConfig(**episode), None
+    spec = get_robot(chosen["robot"])
+    robot = RobotOptions(**chosen, robot_config=robot_config(spec, fields))
+    episode["goal"] = "image" if robot.goal_image else "language"
+    if "env" not in given and spec.twin is not None:
+        episode["env"] = spec.twin  # the robot's simulated twin
+    return EpisodeConfig(**episode), robot
 
 
 SAFETY_STOP_EXIT = 3  # the exit status of a run that a safety stop ended
 
 
-def _run_robot(args: argparse.Namespace, out: Path, figures: bool) -> tuple[Any, Any] | int:
+def _robot_env(episode: Any) -> Any:
+    """The `RobotEnv` of a robot's episode."""
+    from vlmpc.robots.env import RobotEnv
+
+    env = episode.env
+    if not isinstance(env, RobotEnv):
+        raise TypeError(f"a robot's episode has a RobotEnv, not {type(env).__name__}")
+    return env
+
+
+def _play_robot(episode: Any, robot: RobotOptions, out: Path, figures: bool) -> Any:
     """The robot's episode played; an int is the exit status of a run that ended early."""
     from vlmpc.evaluation.record import play
     from vlmpc.robots.base import RobotError, SafetyStop
-    from vlmpc.robots.extras import MissingExtra
 
-    try:
-        episode, robot = _robot_episode(args, figures)
-        robot.connect()  # installs the safety layer's signal handlers
-    except (RobotError, MissingExtra) as err:
-        print(f"vlmpc run: error: --robot {args.robot}: {err}", file=sys.stderr)
-        return 2
     try:
         summary = play(episode, out, figures=figures)
     except SafetyStop as stop:  # before the first step: nothing was sent, nothing to record
         print(f"vlmpc run: {stop}: the robot was stopped before its first step", file=sys.stderr)
         return SAFETY_STOP_EXIT
     except RobotError as err:  # a robot without the safety layer (a simulator) failed
-        print(f"vlmpc run: error: --robot {args.robot}: {err}", file=sys.stderr)
+        print(f"vlmpc run: error: --robot {robot.robot}: {err}", file=sys.stderr)
         return SAFETY_STOP_EXIT
     finally:
         episode.close()  # stops and disconnects
@@ -159,38 +154,43 @@ def _run_robot(args: argparse.Namespace, out: Path, figures: bool) -> tuple[Any,
             f"wrote {out}/episode.json",
             file=sys.stderr,
         )
-        tripped = getattr(robot, "tripped", None)
+        tripped = getattr(_robot_env(episode).robot, "tripped", None)
         if reason == "safety_stop":
             return SAFETY_STOP_EXIT
         return 143 if tripped is not None and "SIGTERM" in str(tripped) else 130
-    return episode, summary
+    return summary
 
 
 def run(args: argparse.Namespace) -> int:
     from vlmpc.atomic import output_dir
 
+    config, robot = run_configs(args)  # every option checked before anything is built
     # checked before the episode is built; removed again if the run fails before writing to it
     with output_dir(args.out, "--out") as out:
-        return _run(args, out)
+        return _run(args, config, robot, out)
 
 
-def _run(args: argparse.Namespace, out: Path) -> int:
+def _run(
+    args: argparse.Namespace, config: EpisodeConfig, robot: RobotOptions | None, out: Path
+) -> int:
     from vlmpc.evaluation.compose import build_episode
     from vlmpc.evaluation.record import play
+    from vlmpc.robots.base import RobotError
+    from vlmpc.robots.extras import MissingExtra
 
     figures = not args.no_figures
-    if args.robot is not None:
-        played = _run_robot(args, out, figures)
+    if robot is not None:
+        try:
+            episode = build_episode(config, keep_videos=figures, robot=robot)
+            _robot_env(episode).robot.connect()  # installs the safety layer's signal handlers
+        except (RobotError, MissingExtra) as err:
+            print(f"vlmpc run: error: --robot {robot.robot}: {err}", file=sys.stderr)
+            return 2
+        played = _play_robot(episode, robot, out, figures)
         if isinstance(played, int):
             return played
-        episode, summary = played
-        config = episode.config
+        summary = played
     else:
-        given = [f"--robot-{n.replace('_', '-')}" for n in given_robot_flags(args)]
-        given += [f"--{f.replace('_', '-')}" for f in ("camera", "goal_image") if getattr(args, f)]
-        if given:
-            raise ValueError(f"{given[0]} needs --robot")
-        config = episode_config(args)
         episode = build_episode(config, keep_videos=figures)
         parsed = episode.description.get("parsed_goal")
         if parsed:  # a world that reads the instruction: say how, before acting on it

@@ -34,6 +34,7 @@ from vlmpc.evaluation.options import EpisodeConfig
 from vlmpc.planner import VLMPCPlanner
 from vlmpc.tracking import localization_boxes
 from vlmpc.types import Observation, PlanResult, Task
+from vlmpc.worlds.env import Simulator
 
 __all__ = ["RankedState", "rank_correlation", "rank_states", "summarise", "task_distance"]
 
@@ -164,7 +165,10 @@ class _Probe:
         return result, next_mu_sub
 
     def _rank(self, obs: Observation, task: Task, result: PlanResult) -> RankedState:
-        state = self.episode.env.get_state()
+        env = self.episode.env
+        if not isinstance(env, Simulator):
+            raise TypeError(f"{type(env).__name__} is no simulator: it has no state")
+        state = env.get_state()
         frames, distance = [], []
         for sequence in result.samples:  # (T, A) each
             self.sim.set_state(state)
@@ -215,7 +219,7 @@ def rank_states(
     try:
         if episode.goal_state is None:
             raise ValueError(f"bench ranking needs goal states; the {world.name} stores none")
-        sim = world.copy(episode.env.inner)
+        sim = world.copy(episode.env)
         sim.reset(state=episode.goal_state)
         goal_positions = dict(sim.observe().privileged["positions"])
         out: list[RankedState] = []

@@ -1,11 +1,13 @@
 """The composition root shared by `vlmpc run`, `vlmpc eval` and `vlmpc bench planner`.
 
-``build_episode(EpisodeConfig)`` turns one typed config into the objects of an episode: the env,
-the VLM, the predictor, the planner, the task (goal image or instruction) and the reset state.
+``build_episode(EpisodeConfig, robot=None)`` turns one typed config into the objects of an
+episode: the env, the VLM, the predictor, the planner, the task (goal image or instruction) and
+the reset state; entered once per episode, in simulation and on a robot (``robot``: the
+`RobotOptions` of ``vlmpc run --robot``, whose own parts come from `vlmpc.evaluation.robot_run`).
 Nothing else in the package builds these parts for an entry point. What is particular to a world
 comes from its registration (`vlmpc.worlds`): this module names no world.
 
-The configs it builds from (`RunOptions`, `EpisodeConfig`) are declared in
+The configs it builds from (`RunOptions`, `EpisodeConfig`, `RobotOptions`) are declared in
 `vlmpc.evaluation.options`.
 """
 
@@ -20,10 +22,11 @@ from typing import Any
 import numpy as np
 
 from vlmpc.config import PlannerConfig, SamplingConfig, apply_overrides, preset
-from vlmpc.evaluation.metering import MeteredVLM, RecordingEnv, RecordingPredictor
+from vlmpc.evaluation.metering import MeteredVLM, RecordingPredictor
 from vlmpc.evaluation.options import (
     PIXEL_METHODS,
     EpisodeConfig,
+    RobotOptions,
     RunOptions,
     options_of,
     resolve_options,
@@ -102,7 +105,7 @@ class Episode:
 
     Attributes:
         config: what was built.
-        env: the world, recording its observations.
+        env: the world's env, or the robot's (`vlmpc.robots.env.RobotEnv`).
         planner: the planner (its predictor is ``recorder``).
         vlm: the metered VLM (None for "vp2-mppi", which asks no VLM).
         recorder: the predictor, counting rollouts (and keeping videos for figures).
@@ -115,7 +118,7 @@ class Episode:
     """
 
     config: EpisodeConfig
-    env: RecordingEnv
+    env: Env
     planner: Planner
     vlm: MeteredVLM | None
     recorder: RecordingPredictor
@@ -194,66 +197,98 @@ def build_episode(
     config: EpisodeConfig,
     vlm_limiter: Callable[[], AbstractContextManager[Any]] | None = None,
     keep_videos: bool = False,
+    robot: RobotOptions | None = None,
 ) -> Episode:
-    """Builds the env, predictor, VLM, planner, task and reset state of ``config``.
+    """Builds the env, predictor, VLM, planner, task and reset state of ``config``: the one
+    composition of an episode, in simulation and on a robot.
 
     Args:
         config: the episode.
         vlm_limiter: held around each VLM call (see `MeteredVLM`).
         keep_videos: keep each rollout's videos on the CPU (for figures).
+        robot: run on this robot (`vlmpc.evaluation.robot_run`: behind the safety layer, not
+            yet connected; DMVFN-Act predicts, φ_s's silence holds the arm) in place of the
+            world's env; ``config.env`` is its simulated twin. None: simulate.
     """
     spec = config.world
-    predictor, size = _predictor(config, spec)
-    built = spec.build(config.request(predictor_size=size))
-    env: Env = built.env
-    if built.predictor is not None:
-        predictor = built.predictor
-    elif predictor is None:
-        if not spec.supports("copy") or not isinstance(env, Simulator):
-            raise ValueError(f"the {spec.name} world has no simulator copy: use --predictor dmvfn")
-        from vlmpc.prediction.simulator import SimulatorPredictor
+    start: np.ndarray | None = None
+    if robot is None or robot.robot is None:
+        robot = None
+        predictor, size = _predictor(config, spec)
+        built = spec.build(config.request(predictor_size=size))
+        env: Env = built.env
+        predictor = _world_predictor(built, predictor, spec)
+        start, goal_image = built.start, built.task.goal_image
+        own_vlm = built.vlm
+    else:
+        from vlmpc.evaluation.robot_run import robot_parts
 
-        predictor = SimulatorPredictor(env, spec.copy(env))
+        parts = robot_parts(config, robot)
+        env, goal_image, own_vlm = parts.env, parts.goal_image, None
+        predictor = load_dmvfn(config.checkpoint, config.device, spec)
     inner: VLM | None = None
     if config.method != "vp2-mppi":
-        inner = built.vlm if built.vlm is not None else make_episode_vlm(config, spec)
-    identity = instance_identity(built.start, built.task)  # the goal file's instance, any look
-    full, looks = goal_in_look(config, spec, built)
-    task = (
-        Task(full.name, full.instruction, None)
-        if config.goal == "language"
-        else Task(full.name, None, full.goal_image)
-    )
+        inner = own_vlm if own_vlm is not None else make_episode_vlm(config, spec)
+    looks: dict[str, Any] = {}
+    if robot is None:
+        identity = instance_identity(built.start, built.task)  # the goal file's instance
+        full, looks = goal_in_look(config, spec, built)
+        goal_image = full.goal_image
+        task = (
+            Task(full.name, full.instruction, None)
+            if config.goal == "language"
+            else Task(full.name, None, full.goal_image)
+        )
+    else:
+        full = parts.task  # a robot's goal-image task keeps its instruction
+        task = Task(full.name, full.instruction, None) if config.goal == "language" else full
+        if task.goal_image is None and task.instruction is None:
+            raise ValueError("--goal image needs --goal-image FILE")
     recorder = RecordingPredictor(predictor, keep=keep_videos)
     vlm = MeteredVLM(inner, vlm_limiter) if inner is not None else None
+    space = env.action_space if robot is None else spec.action_space
     pconf = planner_config(
         str(config.preset),
         config.method,
         config.num_samples,
         config.horizon,
-        env.action_space.dim,
+        space.dim,
         spec,
         config.planner,
     )
-    planner = build_planner(pconf, vlm, recorder, env.action_space)
-    description = describe_episode(config, spec, pconf, built.predictor is not None)
-    description.update(built.details)
-    description["goals_dir"] = config.goals_dir
-    description["instance_sha256"] = identity
-    description.update(looks)
-    description.update(goal_resize(task.goal_image, predictor, env, config))
+    planner: Planner = build_planner(pconf, vlm, recorder, space)
+    own_predictor = robot is None and built.predictor is not None
+    description = describe_episode(config, spec, pconf, own_predictor)
+    if robot is None:
+        description.update(built.details)
+        description["goals_dir"] = config.goals_dir
+        description["instance_sha256"] = identity
+        description.update(looks)
+        description.update(goal_resize(task.goal_image, predictor, env, config))
+        goal_state = built.goal_state
+    else:
+        from vlmpc.evaluation.robot_run import HoldWithoutAnswer
+
+        planner = HoldWithoutAnswer(planner, parts.env)
+        description.update(parts.details)
+        goal_state = None
+    no_state: Any = start  # a robot has no state to reset to (None)
     return Episode(
-        config,
-        RecordingEnv(env),
-        planner,
-        vlm,
-        recorder,
-        task,
-        full.goal_image,
-        built.start,
-        description,
-        built.goal_state,
+        config, env, planner, vlm, recorder, task, goal_image, no_state, description, goal_state
     )
+
+
+def _world_predictor(built: WorldBuild, dmvfn: Predictor | None, spec: World) -> Predictor:
+    """The world's own predictor, else DMVFN-Act, else the simulator copy of the built env."""
+    if built.predictor is not None:
+        return built.predictor
+    if dmvfn is not None:
+        return dmvfn
+    if not spec.supports("copy") or not isinstance(built.env, Simulator):
+        raise ValueError(f"the {spec.name} world has no simulator copy: use --predictor dmvfn")
+    from vlmpc.prediction.simulator import SimulatorPredictor
+
+    return SimulatorPredictor(built.env, spec.copy(built.env))
 
 
 def goal_in_look(

@@ -3,7 +3,6 @@
 - `RecordingPredictor` keeps the videos of the last rollout, only when asked to (the per-step
   figure shows the best and worst predicted videos); otherwise it only counts rollouts, so no
   rollout is copied off the predictor's device for nothing;
-- `RecordingEnv` keeps every observation of the episode;
 - `MeteredVLM` counts the calls and measures the latency of each question and, optionally, holds
   a slot of a cross-process limiter around each call (the cap on concurrent VLM calls of
   `vlmpc eval`).
@@ -23,9 +22,8 @@ import torch
 from vlmpc.prediction.predictor import Predictor
 from vlmpc.types import ActionSpace, CostWeight, DirectionProposal, Localization, Observation, Task
 from vlmpc.vlm.base import VLM
-from vlmpc.worlds.env import Env, Simulator, StepOutcome
 
-__all__ = ["MeteredVLM", "QuestionStats", "RecordingEnv", "RecordingPredictor"]
+__all__ = ["MeteredVLM", "QuestionStats", "RecordingPredictor"]
 
 
 class RecordingPredictor:
@@ -53,51 +51,6 @@ class RecordingPredictor:
         if self.keep and isinstance(videos, torch.Tensor):
             self.last_videos = videos.detach().to("cpu")
         return videos
-
-
-class RecordingEnv:
-    """An `Env` that forwards to ``inner`` and keeps every observation of the episode.
-
-    Attributes:
-        observations: the reset observation, then one per step.
-    """
-
-    def __init__(self, inner: Env) -> None:
-        self.inner = inner
-        self.action_space = inner.action_space
-        self.task = inner.task
-        self.image_size = inner.image_size
-        self.observations: list[Observation] = []
-
-    def reset(self, seed: int | None = None, state: np.ndarray | None = None) -> Observation:
-        obs = self.inner.reset(seed=seed, state=state)
-        self.observations = [obs]
-        return obs
-
-    def step(self, action: np.ndarray) -> StepOutcome:
-        outcome = self.inner.step(action)
-        self.observations.append(outcome.observation)
-        return outcome
-
-    def get_state(self) -> np.ndarray:
-        return self._simulator().get_state()
-
-    def set_state(self, state: np.ndarray) -> None:
-        self._simulator().set_state(state)
-
-    def is_success(self) -> bool:
-        return isinstance(self.inner, Simulator) and self.inner.is_success()
-
-    def _simulator(self) -> Simulator:
-        if not isinstance(self.inner, Simulator):
-            raise TypeError(f"{type(self.inner).__name__} is no simulator: it has no state")
-        return self.inner
-
-    def observe(self) -> Observation:
-        return self.inner.observe()
-
-    def close(self) -> None:
-        self.inner.close()
 
 
 @dataclass

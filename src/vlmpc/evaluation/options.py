@@ -26,6 +26,7 @@ __all__ = [
     "PIXEL_METHODS",
     "PREDICTORS",
     "EpisodeConfig",
+    "RobotOptions",
     "RunOptions",
     "did_you_mean",
     "look_of",
@@ -299,6 +300,40 @@ class EpisodeConfig(RunOptions):
     @property
     def world(self) -> World:
         return get_world(self.env)
+
+
+@dataclass(frozen=True)
+class RobotOptions:
+    """Which robot an episode runs on, and how (``vlmpc run --robot NAME``).
+
+    Declared here beside the run options, and derived into flags the same way; the robot's own
+    config fields (``--robot-<field>``) come from its registered config
+    (`vlmpc.robots.registry.RobotSpec.config`).
+
+    Attributes:
+        robot: a registered robot; None = simulate the world.
+        camera: the scene camera (`vlmpc.robots.cameras.make_camera`: "opencv:INDEX",
+            "opencv:FILE", "realsense[:SERIAL]").
+        dry_run: connect, observe and plan; print each action, never send it.
+        goal_image: a goal image file taken by the same camera (a goal-image task).
+        robot_config: the robot's config (an instance of its spec's ``config``, from the
+            ``--robot-*`` fields); None = its defaults.
+    """
+
+    robot: str | None = field(
+        default=None, metadata=_opt("a registered robot's name", shown="simulate")
+    )
+    camera: str | None = field(
+        default=None,
+        metadata=_opt("opencv:INDEX | opencv:FILE | realsense[:SERIAL]", shown="none"),
+    )
+    dry_run: bool = field(
+        default=False, metadata=_opt("connect, observe and plan; print, never send")
+    )
+    goal_image: str | None = field(
+        default=None, metadata=_opt("goal image file (same camera)", shown="none")
+    )
+    robot_config: Any = field(default=None, metadata=_opt("the robot's config", cli=False))
 
 
 def flag_for(name: str) -> str:

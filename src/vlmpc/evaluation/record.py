@@ -171,7 +171,8 @@ class _StepRecorder:
     def __call__(self, rec: StepRecord) -> None:
         episode, vlm = self.episode, self.episode.vlm
         now = time.perf_counter() - self.start
-        after = episode.env.observations[-1]  # the observation after the step
+        after = rec.next_observation
+        assert after is not None and rec.observation is not None  # run_episode sets both
         reward = after.privileged.get("reward")
         if reward is not None:
             self.rewards.append(float(reward))
@@ -187,7 +188,7 @@ class _StepRecorder:
         self.records.append(row)
         if self.out is None:
             return
-        shown = episode.env.observations[rec.step]  # the observation the action was taken from
+        shown = rec.observation  # the observation the action was taken from
         caption = f"step {rec.step}" + (" zero" if rec.step == 0 else "")
         space = episode.env.action_space
         self.frames.append(

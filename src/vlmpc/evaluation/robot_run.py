@@ -8,6 +8,10 @@ oracle (use a real VLM), no simulator predictor, no success test (the episode en
 limit or when φ_s says the task is done), no reset state. The task is ``--instruction`` (language)
 or ``--goal-image FILE`` (a goal image taken by the same camera).
 
+This module holds what only a robot needs; the episode is composed where a simulated one is,
+`vlmpc.evaluation.compose.build_episode` (given `RobotOptions`), which calls `robot_parts` in
+place of the world's ``build``.
+
 On an arm, no answer from the VLM means hold still, not explore: a step whose φ_s reply is a
 fallback (the VLM did not say where to move, e.g. it timed out; the planner would sample
 around zero or the previous direction) sends `vlmpc.robots.env.RobotEnv.hold_action` instead
@@ -19,24 +23,25 @@ from __future__ import annotations
 
 import dataclasses
 import logging
-from typing import Any
+from dataclasses import dataclass
+from typing import TYPE_CHECKING, Any
 
 import numpy as np
 
-from vlmpc.evaluation.compose import (
-    Episode,
-    describe_episode,
-    load_dmvfn,
-    make_episode_vlm,
-    planner_config,
-)
-from vlmpc.evaluation.metering import MeteredVLM, RecordingEnv, RecordingPredictor
-from vlmpc.evaluation.options import EpisodeConfig
-from vlmpc.planner import Planner, build_planner
+from vlmpc.evaluation.options import EpisodeConfig, RobotOptions
 from vlmpc.robots.env import RobotEnv
 from vlmpc.types import Observation, PlanResult, Task
 
-__all__ = ["HoldWithoutAnswer", "build_robot_episode", "check_robot_options", "read_goal_image"]
+if TYPE_CHECKING:
+    from vlmpc.planner import Planner
+
+__all__ = [
+    "HoldWithoutAnswer",
+    "RobotParts",
+    "check_robot_options",
+    "read_goal_image",
+    "robot_parts",
+]
 
 log = logging.getLogger(__name__)
 
@@ -116,24 +121,45 @@ def check_robot_options(config: EpisodeConfig, has_goal_image: bool) -> None:
         raise ValueError("a robot needs a task: give --instruction TEXT or --goal-image FILE")
 
 
-def build_robot_episode(
-    config: EpisodeConfig,
-    robot: Any,
-    goal_image: np.ndarray | None,
-    keep_videos: bool = False,
-    goal_note: dict[str, Any] | None = None,
-) -> Episode:
-    """The episode objects for ``robot`` (a `vlmpc.robots.Robot`, usually a `SafeRobot`).
+@dataclass
+class RobotParts:
+    """What a robot puts into an episode in place of a world's build.
+
+    Attributes:
+        env: the robot behind the safety layer, as the loop's env (not yet connected).
+        task: the full task: the instruction and, with ``--goal-image``, the goal image.
+        goal_image: uint8 (H, W, 3) at the world's image size, or None.
+        details: what the record says of the robot (its name, a resized goal image).
+    """
+
+    env: RobotEnv
+    task: Task
+    goal_image: np.ndarray | None
+    details: dict[str, Any]
+
+
+def robot_parts(config: EpisodeConfig, options: RobotOptions) -> RobotParts:
+    """The robot of ``options`` (behind the safety layer, not yet connected) and its task.
 
     Args:
         config: the episode's options; its ``env`` names the robot's simulated twin.
-        robot: the robot, not yet connected.
-        goal_image: uint8 (H, W, 3) at the world's image size, or None for a language task.
-        goal_note: what `read_goal_image` did to the goal image, recorded in the description.
-        keep_videos: keep rollouts for the per-step figures.
+        options: the robot, its config, camera, dry run and goal image.
     """
-    check_robot_options(config, goal_image is not None)
+    from vlmpc.robots.registry import make_robot
+
+    assert options.robot is not None
+    check_robot_options(config, options.goal_image is not None)
     spec = config.world
+    size = spec.image_size
+    goal, note = read_goal_image(options.goal_image, size) if options.goal_image else (None, {})
+    robot = make_robot(
+        options.robot,
+        options.robot_config,
+        options.camera,
+        dry_run=options.dry_run,
+        image_size=(size, size),
+        echo=print if options.dry_run else None,
+    )
     if robot.action_space.names != spec.action_space.names:
         raise ValueError(
             f"the robot's actions {robot.action_space.names} are not the {spec.name} world's "
@@ -141,29 +167,5 @@ def build_robot_episode(
         )
     name = str(config.task)
     instruction = config.instruction or spec.instructions.get(name)
-    full = Task(name, instruction, goal_image)
-    task = Task(name, instruction, None) if config.goal == "language" else full
-    if task.goal_image is None and task.instruction is None:
-        raise ValueError("--goal image needs --goal-image FILE")
-    predictor = load_dmvfn(config.checkpoint, config.device, spec)
-    recorder = RecordingPredictor(predictor, keep=keep_videos)
-    inner = make_episode_vlm(config, spec) if config.method != "vp2-mppi" else None
-    vlm = MeteredVLM(inner) if inner is not None else None
-    pconf = planner_config(
-        str(config.preset),
-        config.method,
-        config.num_samples,
-        config.horizon,
-        spec.action_space.dim,
-        spec,
-        config.planner,
-    )
-    env = RobotEnv(robot, name)
-    planner = HoldWithoutAnswer(build_planner(pconf, vlm, recorder, spec.action_space), env)
-    description = describe_episode(config, spec, pconf, False)
-    description.update({"robot": getattr(robot, "name", type(robot).__name__)})
-    description.update(goal_note or {})
-    no_state: Any = None  # a robot has no state to reset to
-    return Episode(
-        config, RecordingEnv(env), planner, vlm, recorder, task, goal_image, no_state, description
-    )
+    details = {"robot": getattr(robot, "name", type(robot).__name__), **note}
+    return RobotParts(RobotEnv(robot, name), Task(name, instruction, goal), goal, details)
