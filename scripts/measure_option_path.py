@@ -20,6 +20,9 @@ Definitions (applied by this script, the same for any commit):
 - a *climb* is a stop whose callee sits in a higher layer than its caller (layers, low to high:
   config / values / types / plugins; stages, planner, control, worlds, robots; evaluation;
   commands and cli);
+- *calls*: how often the run reads the ``--config`` file, checks the planner overrides, the
+  episode's options and the robot's options (`read_config_file`, `apply_overrides`,
+  `EpisodeConfig.__post_init__`, `check_robot_options`);
 - *compose entries*: calls into a function defined in ``vlmpc/evaluation/compose.py`` from
   code outside that file, during the whole run;
 - *objects on a control step*: when the arm's driver receives a planned motion (FakeRTDE's
@@ -47,6 +50,12 @@ PACKAGE = str(Path(vlmpc.__file__).resolve().parent)  # the vlmpc being measured
 ROOT = Path(PACKAGE).parents[1]  # its checkout (tests/robots holds FakeRTDE)
 LAYERS = {"commands": 4, "cli.py": 4, "evaluation": 3}
 LOW = ("config.py", "values.py", "types.py", "plugins.py")
+COUNTED = (
+    "read_config_file",
+    "apply_overrides",
+    "EpisodeConfig.__post_init__",
+    "check_robot_options",
+)
 
 
 def _layer(filename: str) -> int:
@@ -102,6 +111,7 @@ class Tracer:
         self.stack_at_rollout: list[str] | None = None
         self.planned = False
         self.mode = mode
+        self.calls = dict.fromkeys(COUNTED, 0)
 
     def _carries(self, value: Any) -> bool:
         if isinstance(value, (argparse.Namespace, *self.classes)):
@@ -127,6 +137,8 @@ class Tracer:
             self.stack_at_move = _objects(frame)
         if not name.startswith(PACKAGE):
             return
+        if code.co_qualname in self.calls:
+            self.calls[code.co_qualname] += 1
         caller = frame.f_back
         caller_name = caller.f_code.co_filename if caller is not None else ""
         if name.endswith("evaluation/compose.py") and not caller_name.endswith(
@@ -206,6 +218,7 @@ def main() -> int:
                 "stops": len(tracer.stops),
                 "places": len(places),
                 "climbs": len(climbs),
+                "calls": tracer.calls,
                 "compose_entries": len(tracer.compose_entries),
                 "compose_entered": tracer.compose_entries,
                 "objects_at_move": tracer.stack_at_move,

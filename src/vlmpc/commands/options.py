@@ -115,13 +115,13 @@ def add_planner_flags(parser: argparse.ArgumentParser) -> None:
         )
 
 
-def add_config_flag(parser: argparse.ArgumentParser) -> None:
+def add_config_flag(parser: argparse.ArgumentParser, robot: bool = False) -> None:
+    """``--config FILE``; with ``robot`` the file may hold the robot's table too."""
+    tables = "a [planner] table for dotted planner parameters"
+    if robot:
+        tables += ", a [robot] table for the robot's name and config fields"
     parser.add_argument(
-        "--config",
-        default=None,
-        metavar="FILE",
-        help="JSON or TOML file of options (a [planner] table for dotted planner parameters, "
-        "a [robot] table for the robot's name and config fields)",
+        "--config", default=None, metavar="FILE", help=f"JSON or TOML file of options ({tables})"
     )
 
 

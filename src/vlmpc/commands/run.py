@@ -10,7 +10,9 @@ with ``--instruction``), there is no goal image (w_D = 0: the knowledge cost onl
 preset is "board" (2 cm sign steps in metres) and an episode has at most 200 env steps, as in
 Language Table's evaluation. Every option of `vlmpc.evaluation.options.RunOptions` is a flag
 here and in `vlmpc eval` with the same name and default; ``--planner.<dotted>`` sets one
-parameter of the planner preset (see `vlmpc.config`). Examples::
+parameter of the planner preset (see `vlmpc.config`); ``--config FILE`` gives any of them, and
+the robot's (a ``[robot]`` table: ``name`` and its config's fields). All are checked before
+anything is built (`vlmpc.commands.options`: one line naming the option, exit 2). Examples::
 
     vlmpc run --task push_red --out runs/push_red
     vlmpc run --task push_red --planner.sampling.sigma 0.3 --planner.cost.repulsion_radius 0.2
@@ -61,11 +63,13 @@ from vlmpc.evaluation.options import EpisodeConfig, RobotOptions, RunOptions
 from vlmpc.robots.registry import robot_names
 
 
-def add_episode_arguments(p: argparse.ArgumentParser, single: bool = True) -> None:
+def add_episode_arguments(
+    p: argparse.ArgumentParser, single: bool = True, robot: bool = False
+) -> None:
     """The options that define an episode, derived from `EpisodeConfig` (shared by `vlmpc run`
     and `vlmpc bench planner`); without ``single`` the per-episode identity (task, instance,
-    method, seed) is left to the caller."""
-    add_config_flag(p)
+    method, seed) is left to the caller; ``robot``: ``--config`` takes a robot's table."""
+    add_config_flag(p, robot=robot)
     own = ("task", "instance", "method", "seed") if not single else ()
     add_dataclass_flags(p, EpisodeConfig, exclude=(*own, *RunOptions.__dataclass_fields__))
     add_dataclass_flags(p, RunOptions)
@@ -73,7 +77,7 @@ def add_episode_arguments(p: argparse.ArgumentParser, single: bool = True) -> No
 
 
 def add_arguments(p: argparse.ArgumentParser) -> None:
-    add_episode_arguments(p)
+    add_episode_arguments(p, robot=True)
     p.add_argument("--out", default="runs/run", help="output directory (default runs/run)")
     p.add_argument("--no-figures", action="store_true", help="skip the per-step PNGs")
     robot = p.add_argument_group(
