@@ -18,7 +18,7 @@ import pytest
 from vlmpc.cli import build_parser, main
 from vlmpc.commands.options import add_dataclass_flags, cli_fields, collect_options, flag_of
 from vlmpc.commands.robot_flags import robot_flag
-from vlmpc.commands.run import run_configs
+from vlmpc.commands.run import RunOutput, run_configs
 from vlmpc.config import planner_fields
 from vlmpc.evaluation.options import EpisodeConfig, RobotOptions
 from vlmpc.robots import registry
@@ -32,7 +32,7 @@ DEAD_VLM = "vllm:test-model@http://127.0.0.1:9/v1?timeout=0.5&retries=0"
 def _options() -> list[tuple[str, str, dict[str, Any]]]:
     """(key, flag, the --config table that gives the key the value WRONG) for every option."""
     out: list[tuple[str, str, dict[str, Any]]] = []
-    for f in [*cli_fields(EpisodeConfig), *cli_fields(RobotOptions)]:
+    for f in [*cli_fields(EpisodeConfig), *cli_fields(RobotOptions), *cli_fields(RunOutput)]:
         out.append((f.name, flag_of(f), {f.name: WRONG}))
     for key in planner_fields():
         table: Any = WRONG
@@ -46,7 +46,8 @@ def _options() -> list[tuple[str, str, dict[str, Any]]]:
 
 
 def _configs(argv: list[str]) -> tuple[EpisodeConfig, RobotOptions | None]:
-    return run_configs(build_parser().parse_args(["run", *argv]))
+    request = run_configs(build_parser().parse_args(["run", *argv]))
+    return request.episode, request.robot
 
 
 def test_every_option_from_the_file_or_a_flag_passes_the_one_validator(tmp_path: Path) -> None:
@@ -61,12 +62,13 @@ def test_every_option_from_the_file_or_a_flag_passes_the_one_validator(tmp_path:
         assert message.startswith(f"{flag} {WRONG!r}: expected "), (key, message)
         assert len(message.splitlines()) == 1
     hints = typing.get_type_hints(EpisodeConfig) | typing.get_type_hints(RobotOptions)
+    hints |= typing.get_type_hints(RunOutput)
     hints |= {f"planner.{k}": hint for k, (hint, _) in planner_fields().items()}
     hints |= {f"robot.{k}": v for k, v in typing.get_type_hints(URConfig).items()}
     for key, flag, _ in options:  # text where the option takes no text: the same message
         if str in (hints.get(key), *typing.get_args(hints.get(key))):
             continue
-        if key == "dry_run":
+        if key in ("dry_run", "no_figures"):
             continue  # a switch: it takes no text
         argv = [flag, "?"] if not key.startswith("robot.") else ["--robot", "ur", flag, "?"]
         file.write_text(json.dumps({"robot": {"name": "ur"}} if key.startswith("robot.") else {}))

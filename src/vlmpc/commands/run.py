@@ -46,6 +46,7 @@ from __future__ import annotations
 
 import argparse
 import sys
+from dataclasses import dataclass, field
 from pathlib import Path
 from typing import Any
 
@@ -63,6 +64,33 @@ from vlmpc.evaluation.options import EpisodeConfig, RobotOptions, RunOptions
 from vlmpc.robots.registry import robot_names
 
 
+@dataclass(frozen=True)
+class RunOutput:
+    """Where `vlmpc run` writes, and what (declared as the run options are: flags and
+    ``--config`` keys from the fields).
+
+    Attributes:
+        out: the output directory.
+        no_figures: skip the per-step PNGs.
+    """
+
+    out: str = field(default="runs/run", metadata={"help": "output directory"})
+    no_figures: bool = field(default=False, metadata={"help": "skip the per-step PNGs"})
+
+
+RUN_OUTPUT = tuple(RunOutput.__dataclass_fields__)
+
+
+@dataclass(frozen=True)
+class RunRequest:
+    """What one `vlmpc run` does, validated: the episode, the robot (None: simulate), the
+    output."""
+
+    episode: EpisodeConfig
+    robot: RobotOptions | None
+    output: RunOutput
+
+
 def add_episode_arguments(
     p: argparse.ArgumentParser, single: bool = True, robot: bool = False
 ) -> None:
@@ -78,8 +106,7 @@ def add_episode_arguments(
 
 def add_arguments(p: argparse.ArgumentParser) -> None:
     add_episode_arguments(p, robot=True)
-    p.add_argument("--out", default="runs/run", help="output directory (default runs/run)")
-    p.add_argument("--no-figures", action="store_true", help="skip the per-step PNGs")
+    add_dataclass_flags(p, RunOutput)
     robot = p.add_argument_group(
         f"a robot (vlmpc.robots: {' | '.join(robot_names())}): the same planner on hardware; "
         "--robot-* come from the robot's config (vlmpc.robots.registry)"
@@ -95,16 +122,17 @@ def episode_config(args: argparse.Namespace, **overrides: Any) -> EpisodeConfig:
     return EpisodeConfig(**fields)
 
 
-def run_configs(args: argparse.Namespace) -> tuple[EpisodeConfig, RobotOptions | None]:
-    """The episode and the robot (None: simulate) that the parsed options describe: `vlmpc
-    run`'s options gathered once (flags and ``--config``) and validated once, each by
-    `vlmpc.values.parse_value` and its config (`vlmpc.commands.options`)."""
+def run_configs(args: argparse.Namespace) -> RunRequest:
+    """What the parsed options describe: `vlmpc run`'s options gathered once (flags and
+    ``--config``) and validated once, each by `vlmpc.values.parse_value` and its config
+    (`vlmpc.commands.options`)."""
     from vlmpc.robots.registry import get_robot
 
     own = cli_fields(RobotOptions)
-    names = [*EpisodeConfig.__dataclass_fields__, *(f.name for f in own)]
+    names = [*EpisodeConfig.__dataclass_fields__, *(f.name for f in own), *RUN_OUTPUT]
     given = given_options(args, names, tables=("planner", "robot"))
     chosen = typed_options({f.name: given[f.name] for f in own if f.name in given}, RobotOptions)
+    output = RunOutput(**typed_options({k: given[k] for k in RUN_OUTPUT if k in given}, RunOutput))
     fields = given_robot_flags(given)
     episode = typed_options(given, EpisodeConfig)
     if chosen.get("robot") is None:
@@ -113,13 +141,13 @@ def run_configs(args: argparse.Namespace) -> tuple[EpisodeConfig, RobotOptions |
         named += ["--dry-run"] if chosen.get("dry_run") else []
         if named:
             raise ValueError(f"{named[0]} needs --robot")
-        return EpisodeConfig(**episode), None
+        return RunRequest(EpisodeConfig(**episode), None, output)
     spec = get_robot(chosen["robot"])
     robot = RobotOptions(**chosen, robot_config=robot_config(spec, fields))
     episode["goal"] = "image" if robot.goal_image else "language"
     if "env" not in given and spec.twin is not None:
         episode["env"] = spec.twin  # the robot's simulated twin
-    return EpisodeConfig(**episode), robot
+    return RunRequest(EpisodeConfig(**episode), robot, output)
 
 
 SAFETY_STOP_EXIT = 3  # the exit status of a run that a safety stop ended
@@ -168,21 +196,20 @@ def _play_robot(episode: Any, robot: RobotOptions, out: Path, figures: bool) -> 
 def run(args: argparse.Namespace) -> int:
     from vlmpc.atomic import output_dir
 
-    config, robot = run_configs(args)  # every option checked before anything is built
+    request = run_configs(args)  # every option checked before anything is built
     # checked before the episode is built; removed again if the run fails before writing to it
-    with output_dir(args.out, "--out") as out:
-        return _run(args, config, robot, out)
+    with output_dir(request.output.out, "--out") as out:
+        return _run(request, out)
 
 
-def _run(
-    args: argparse.Namespace, config: EpisodeConfig, robot: RobotOptions | None, out: Path
-) -> int:
+def _run(request: RunRequest, out: Path) -> int:
     from vlmpc.evaluation.compose import build_episode
     from vlmpc.evaluation.record import play
     from vlmpc.robots.base import RobotError
     from vlmpc.robots.extras import MissingExtra
 
-    figures = not args.no_figures
+    config, robot = request.episode, request.robot
+    figures = not request.output.no_figures
     if robot is not None:
         try:
             episode = build_episode(config, keep_videos=figures, robot=robot)
@@ -211,6 +238,6 @@ def _run(
         f"predictor {d['predictor']}, N={d['num_samples']} T={d['horizon']}, look {look}): "
         f"success={summary['success']} after {summary['steps']} steps "
         f"({summary['stop_reason']}), {summary['wall_s']:.1f} s; wrote {out}/episode.mp4, "
-        "episode.json" + ("" if args.no_figures else ", steps/*.png")
+        "episode.json" + (", steps/*.png" if figures else "")
     )
     return 0
