@@ -24,6 +24,7 @@ LAYERS: dict[str, int] = {
     "devices": 0,
     "versions": 0,
     "plugins": 0,
+    "values": 0,  # the one validator of option values
     "appearance": 1,
     "config": 1,
     "worlds": 1,  # the registry, the World base class and the Env protocol
