@@ -18,7 +18,7 @@ import pytest
 from vlmpc.cli import build_parser, main
 from vlmpc.commands.options import add_dataclass_flags, cli_fields, collect_options, flag_of
 from vlmpc.commands.robot_flags import robot_flag
-from vlmpc.commands.run import RunOutput, run_configs
+from vlmpc.commands.run import RunOutput, run_request
 from vlmpc.config import planner_fields
 from vlmpc.evaluation.options import EpisodeConfig, RobotOptions
 from vlmpc.robots import registry
@@ -46,7 +46,7 @@ def _options() -> list[tuple[str, str, dict[str, Any]]]:
 
 
 def _configs(argv: list[str]) -> tuple[EpisodeConfig, RobotOptions | None]:
-    request = run_configs(build_parser().parse_args(["run", *argv]))
+    request = run_request(build_parser().parse_args(["run", *argv]))
     return request.episode, request.robot
 
 

@@ -122,7 +122,7 @@ def episode_config(args: argparse.Namespace, **overrides: Any) -> EpisodeConfig:
     return EpisodeConfig(**fields)
 
 
-def run_configs(args: argparse.Namespace) -> RunRequest:
+def run_request(args: argparse.Namespace) -> RunRequest:
     """What the parsed options describe: `vlmpc run`'s options gathered once (flags and
     ``--config``) and validated once, each by `vlmpc.values.parse_value` and its config
     (`vlmpc.commands.options`)."""
@@ -138,7 +138,6 @@ def run_configs(args: argparse.Namespace) -> RunRequest:
     if chosen.get("robot") is None:
         named = [f"--robot-{n.replace('_', '-')}" for n in fields]
         named += [f"--{f.replace('_', '-')}" for f in ("camera", "goal_image") if chosen.get(f)]
-        named += ["--dry-run"] if chosen.get("dry_run") else []
         if named:
             raise ValueError(f"{named[0]} needs --robot")
         return RunRequest(EpisodeConfig(**episode), None, output)
@@ -196,7 +195,7 @@ def _play_robot(episode: Any, robot: RobotOptions, out: Path, figures: bool) -> 
 def run(args: argparse.Namespace) -> int:
     from vlmpc.atomic import output_dir
 
-    request = run_configs(args)  # every option checked before anything is built
+    request = run_request(args)  # every option checked before anything is built
     # checked before the episode is built; removed again if the run fails before writing to it
     with output_dir(request.output.out, "--out") as out:
         return _run(request, out)

@@ -13,7 +13,6 @@ The configs it builds from (`RunOptions`, `EpisodeConfig`, `RobotOptions`) are d
 
 from __future__ import annotations
 
-import logging
 from collections.abc import Callable, Mapping
 from contextlib import AbstractContextManager
 from dataclasses import dataclass, field, replace
@@ -22,6 +21,8 @@ from typing import Any
 import numpy as np
 
 from vlmpc.config import PlannerConfig, SamplingConfig, apply_overrides, preset
+from vlmpc.evaluation.describe import describe_episode, instance_identity
+from vlmpc.evaluation.goal_image import goal_in_look, goal_resize
 from vlmpc.evaluation.metering import MeteredVLM, RecordingPredictor
 from vlmpc.evaluation.options import (
     PIXEL_METHODS,
@@ -37,8 +38,6 @@ from vlmpc.types import Task
 from vlmpc.vlm.base import VLM
 from vlmpc.worlds import World, WorldBuild
 from vlmpc.worlds.env import Env, Simulator
-
-_log = logging.getLogger("vlmpc.episode")
 
 __all__ = [
     "PIXEL_METHODS",
@@ -137,19 +136,6 @@ class Episode:
         self.env.close()
 
 
-def describe_vlm(spec: str) -> str:
-    """A human label: privileged oracle, or the named model."""
-    if spec.strip() == "oracle":
-        return "privileged oracle (simulator segmentation + task knowledge; not a VLM result)"
-    if spec.strip().lower().startswith("synthetic:"):
-        from vlmpc.vlm.synthetic import describe_synthetic
-
-        return describe_synthetic(spec)
-    if spec.startswith("replay:"):
-        return f"recorded VLM replies ({spec})"
-    return f"model {spec}"
-
-
 def load_dmvfn(checkpoint: str | None, device: str | None, world: World) -> Predictor:
     """DMVFN-Act's predictor from ``checkpoint`` (None = the one shipped for ``world``).
 
@@ -211,70 +197,127 @@ def build_episode(
             world's env; ``config.env`` is its simulated twin. None: simulate.
     """
     spec = config.world
-    start: np.ndarray | None = None
-    if robot is None or robot.robot is None:
-        robot = None
-        predictor, size = _predictor(config, spec)
-        built = spec.build(config.request(predictor_size=size))
-        env: Env = built.env
-        predictor = _world_predictor(built, predictor, spec)
-        start, goal_image = built.start, built.task.goal_image
-        own_vlm = built.vlm
+    if robot is not None and robot.robot is not None:
+        parts = _robot_parts(config, spec, robot)
     else:
-        from vlmpc.evaluation.robot_run import robot_parts
-
-        parts = robot_parts(config, robot)
-        env, goal_image, own_vlm = parts.env, parts.goal_image, None
-        predictor = load_dmvfn(config.checkpoint, config.device, spec)
+        parts = _world_parts(config, spec)
     inner: VLM | None = None
     if config.method != "vp2-mppi":
-        inner = own_vlm if own_vlm is not None else make_episode_vlm(config, spec)
-    looks: dict[str, Any] = {}
-    if robot is None:
-        identity = instance_identity(built.start, built.task)  # the goal file's instance
-        full, looks = goal_in_look(config, spec, built)
-        goal_image = full.goal_image
-        task = (
-            Task(full.name, full.instruction, None)
-            if config.goal == "language"
-            else Task(full.name, None, full.goal_image)
-        )
-    else:
-        full = parts.task  # a robot's goal-image task keeps its instruction
-        task = Task(full.name, full.instruction, None) if config.goal == "language" else full
-        if task.goal_image is None and task.instruction is None:
-            raise ValueError("--goal image needs --goal-image FILE")
-    recorder = RecordingPredictor(predictor, keep=keep_videos)
+        inner = parts.vlm if parts.vlm is not None else make_episode_vlm(config, spec)
+    recorder = RecordingPredictor(parts.predictor, keep=keep_videos)
     vlm = MeteredVLM(inner, vlm_limiter) if inner is not None else None
-    space = env.action_space if robot is None else spec.action_space
     pconf = planner_config(
         str(config.preset),
         config.method,
         config.num_samples,
         config.horizon,
-        space.dim,
+        parts.space.dim,
         spec,
         config.planner,
     )
-    planner: Planner = build_planner(pconf, vlm, recorder, space)
-    own_predictor = robot is None and built.predictor is not None
-    description = describe_episode(config, spec, pconf, own_predictor)
-    if robot is None:
-        description.update(built.details)
-        description["goals_dir"] = config.goals_dir
-        description["instance_sha256"] = identity
-        description.update(looks)
-        description.update(goal_resize(task.goal_image, predictor, env, config))
-        goal_state = built.goal_state
-    else:
-        from vlmpc.evaluation.robot_run import HoldWithoutAnswer
-
-        planner = HoldWithoutAnswer(planner, parts.env)
-        description.update(parts.details)
-        goal_state = None
-    no_state: Any = start  # a robot has no state to reset to (None)
+    planner: Planner = build_planner(pconf, vlm, recorder, parts.space)
+    if parts.wrap is not None:
+        planner = parts.wrap(planner)
+    description = describe_episode(config, spec, pconf, parts.own_predictor)
+    description.update(parts.details)
     return Episode(
-        config, env, planner, vlm, recorder, task, goal_image, no_state, description, goal_state
+        config,
+        parts.env,
+        planner,
+        vlm,
+        recorder,
+        parts.task,
+        parts.goal_image,
+        parts.start,
+        description,
+        parts.goal_state,
+    )
+
+
+@dataclass
+class _Parts:
+    """What a world (or a robot) gives an episode, besides what every episode builds.
+
+    Attributes:
+        env: the env of the control loop.
+        predictor: the predictor of the planner.
+        space: the planner's action space.
+        task: the task handed to the planner.
+        goal_image: the goal image of the figures (also for language tasks), or None.
+        start: the state ``run_episode`` resets to (None on a robot).
+        details: what the record adds to `describe_episode`'s fields.
+        vlm: a VLM of the world's own, or None.
+        goal_state: the instance's goal state where the world stores one, else None.
+        own_predictor: ``predictor`` is the world's own.
+        wrap: what the planner is wrapped in (a robot holds still when φ_s is silent), or None.
+    """
+
+    env: Env
+    predictor: Predictor
+    space: Any
+    task: Task
+    goal_image: np.ndarray | None
+    start: Any
+    details: dict[str, Any]
+    vlm: VLM | None = None
+    goal_state: np.ndarray | None = None
+    own_predictor: bool = False
+    wrap: Callable[[Planner], Planner] | None = None
+
+
+def _world_parts(config: EpisodeConfig, spec: World) -> _Parts:
+    """The simulated world's env, predictor and task instance (goal image in the run's look)."""
+    dmvfn, size = _predictor(config, spec)
+    built = spec.build(config.request(predictor_size=size))
+    predictor = _world_predictor(built, dmvfn, spec)
+    identity = instance_identity(built.start, built.task)  # the goal file's instance, any look
+    full, looks = goal_in_look(config, spec, built)
+    task = (
+        Task(full.name, full.instruction, None)
+        if config.goal == "language"
+        else Task(full.name, None, full.goal_image)
+    )
+    details = {
+        **built.details,
+        "goals_dir": config.goals_dir,
+        "instance_sha256": identity,
+        **looks,
+        **goal_resize(task.goal_image, predictor, built.env, config),
+    }
+    return _Parts(
+        built.env,
+        predictor,
+        built.env.action_space,
+        task,
+        full.goal_image,
+        built.start,
+        details,
+        built.vlm,
+        built.goal_state,
+        built.predictor is not None,
+    )
+
+
+def _robot_parts(config: EpisodeConfig, spec: World, robot: RobotOptions) -> _Parts:
+    """The robot's env (`vlmpc.evaluation.robot_run.robot_parts`), DMVFN-Act and the task."""
+    from vlmpc.evaluation.robot_run import HoldWithoutAnswer, robot_parts
+
+    parts = robot_parts(config, robot)
+    env = parts.env
+    predictor = load_dmvfn(config.checkpoint, config.device, spec)
+    full = parts.task  # a robot's goal-image task keeps its instruction
+    task = Task(full.name, full.instruction, None) if config.goal == "language" else full
+    if task.goal_image is None and task.instruction is None:
+        raise ValueError("--goal image needs --goal-image FILE")
+    return _Parts(
+        env,
+        predictor,
+        spec.action_space,
+        task,
+        parts.goal_image,
+        None,
+        parts.details,
+        wrap=lambda planner: HoldWithoutAnswer(planner, env),
     )
 
 
@@ -291,90 +334,6 @@ def _world_predictor(built: WorldBuild, dmvfn: Predictor | None, spec: World) ->
     return SimulatorPredictor(built.env, spec.copy(built.env))
 
 
-def goal_in_look(
-    config: EpisodeConfig, spec: World, built: WorldBuild
-) -> tuple[Task, dict[str, Any]]:
-    """The task with its goal image in the episode's look, and what the record says of it.
-
-    The goal image is re-rendered from the instance's goal state in the live env when the
-    episode's look differs from the goal image's, ``--goal-look run`` and the world can
-    (`World.render_state`, `WorldBuild.goal_state`); otherwise a look that differs is
-    warned about (one line, logged and recorded as ``appearance_warning``).
-    """
-    from vlmpc.appearance import DEFAULT_LOOK
-
-    look = config.look()
-    goal_look = built.goal_look if built.goal_look is not None else DEFAULT_LOOK
-    task = built.task
-    record: dict[str, Any] = {
-        "appearance": look.as_dict(),
-        "goal_appearance": goal_look.as_dict(),
-        "goal_rerendered": False,
-    }
-    if config.appearance_suite is not None:
-        record["appearance_suite"] = config.appearance_suite
-    if task.goal_image is None or look.same_as(goal_look):
-        return task, record
-    can = spec.supports("render_state") and built.goal_state is not None
-    if config.goal_look == "run" and can:
-        assert built.goal_state is not None
-        # an own, writable copy
-        image = np.array(spec.render_state(env=built.env, state=built.goal_state))
-        record["goal_rerendered"] = True
-        return Task(task.name, task.instruction, image), record
-    if config.goal != "image":
-        return task, record  # the goal image only illustrates the figures: nothing to warn
-    why = (
-        "--goal-look file"
-        if config.goal_look == "file"
-        else f"the {spec.name} world cannot re-render it"
-    )
-    warning = (
-        f"{config.task} instance {config.instance}: the goal image is in look "
-        f"'{goal_look.label}', the episode in '{look.label}' ({why})"
-    )
-    _log.warning("%s", warning)
-    record["appearance_warning"] = warning
-    return task, record
-
-
-def goal_resize(
-    goal_image: np.ndarray | None, predictor: Any, env: Env, config: EpisodeConfig
-) -> dict[str, Any]:
-    """``goal_resized_from`` / ``goal_resized_to`` when the goal image is not the size of the
-    predicted frames the pixel cost compares it with (`vlmpc.cost.goal_tensor` resizes it);
-    logs one line. Empty when the sizes agree or there is no goal image."""
-    if goal_image is None:
-        return {}
-    side = int(getattr(predictor, "image_size", 0) or getattr(env, "image_size", 0) or 0)
-    h, w = (int(x) for x in np.shape(goal_image)[:2])
-    if side <= 0 or (h, w) == (side, side):
-        return {}
-    _log.warning(
-        "%s instance %s: the goal image is %dx%d, resized to the predicted frames' "
-        "%dx%d for the pixel cost",
-        config.task,
-        config.instance,
-        h,
-        w,
-        side,
-        side,
-    )
-    return {"goal_resized_from": [h, w], "goal_resized_to": [side, side]}
-
-
-def instance_identity(start: np.ndarray, task: Task) -> str:
-    """A short SHA-256 of what defines a task instance: its start state, goal image and
-    instruction (so two runs on differently generated instances are never paired)."""
-    import hashlib
-
-    h = hashlib.sha256(np.ascontiguousarray(start, dtype=np.float64).tobytes())
-    if task.goal_image is not None:
-        h.update(np.ascontiguousarray(task.goal_image).tobytes())
-    h.update((task.instruction or "").encode())
-    return h.hexdigest()[:16]
-
-
 def make_episode_vlm(config: EpisodeConfig, spec: World) -> VLM:
     from vlmpc.vlm.factory import make_vlm
 
@@ -386,37 +345,3 @@ def make_episode_vlm(config: EpisodeConfig, spec: World) -> VLM:
         cache_dir=config.vlm_cache,
         log_path=config.vlm_log,
     )
-
-
-def describe_episode(
-    config: EpisodeConfig, spec: World, pconf: PlannerConfig, own_predictor: bool
-) -> dict[str, Any]:
-    checkpoint = config.checkpoint or ("default" if config.predictor == "dmvfn" else None)
-    predictor = config.predictor
-    if own_predictor:
-        kind, checkpoint, predictor = str(spec.privileged_predictor), None, spec.name
-    elif config.predictor == "simulator":
-        kind = "simulator (perfect predictor, privileged)"
-    else:
-        kind = "DMVFN-Act" + (" (UNTRAINED weights)" if config.checkpoint == "untrained" else "")
-    description: dict[str, Any] = {
-        "vlm": config.vlm,
-        "vlm_kind": describe_vlm(config.vlm)
-        if config.method != "vp2-mppi"
-        else "none (vp2-mppi asks no VLM)",
-        "predictor": predictor,
-        "predictor_kind": kind,
-        "checkpoint": checkpoint,
-        "preset": config.preset,
-        "num_samples": pconf.sampling.num_samples,
-        "horizon": pconf.sampling.horizon,
-    }
-    if config.planner:
-        description["planner_overrides"] = dict(config.planner)
-    if kind.startswith("DMVFN-Act") and config.checkpoint != "untrained":
-        from vlmpc.prediction.checkpoint import checkpoint_identity
-
-        where = spec.checkpoint if checkpoint == "default" else checkpoint
-        if where is not None:
-            description["checkpoint_id"] = checkpoint_identity(where)
-    return description

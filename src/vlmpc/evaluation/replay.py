@@ -172,7 +172,7 @@ def _requests(record: dict[str, Any], goals_dir: str | None) -> list[Any]:
 
 def _build(record: dict[str, Any], goals_dir: str | None, where: Path) -> Any:
     """The rebuilt world of the record, checked against its ``instance_sha256``."""
-    from vlmpc.evaluation.compose import instance_identity
+    from vlmpc.evaluation.describe import instance_identity
     from vlmpc.worlds import get_world
 
     try:
