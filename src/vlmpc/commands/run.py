@@ -10,7 +10,9 @@ with ``--instruction``), there is no goal image (w_D = 0: the knowledge cost onl
 preset is "board" (2 cm sign steps in metres) and an episode has at most 200 env steps, as in
 Language Table's evaluation. Every option of `vlmpc.evaluation.options.RunOptions` is a flag
 here and in `vlmpc eval` with the same name and default; ``--planner.<dotted>`` sets one
-parameter of the planner preset (see `vlmpc.config`). Examples::
+parameter of the planner preset (see `vlmpc.config`); ``--config FILE`` gives any of them, and
+the robot's (a ``[robot]`` table: ``name`` and its config's fields). All are checked before
+anything is built (`vlmpc.commands.options`: one line naming the option, exit 2). Examples::
 
     vlmpc run --task push_red --out runs/push_red
     vlmpc run --task push_red --planner.sampling.sigma 0.3 --planner.cost.repulsion_radius 0.2
@@ -52,6 +54,7 @@ from __future__ import annotations
 
 import argparse
 import sys
+from dataclasses import dataclass, field
 from pathlib import Path
 from typing import Any
 
@@ -59,18 +62,50 @@ from vlmpc.commands.options import (
     add_config_flag,
     add_dataclass_flags,
     add_planner_flags,
+    cli_fields,
     collect_options,
+    given_options,
+    typed_options,
 )
 from vlmpc.commands.robot_flags import add_robot_flags, given_robot_flags, robot_config
-from vlmpc.evaluation.options import EpisodeConfig, RunOptions
+from vlmpc.evaluation.options import EpisodeConfig, RobotOptions, RunOptions
 from vlmpc.robots.registry import robot_names
 
 
-def add_episode_arguments(p: argparse.ArgumentParser, single: bool = True) -> None:
+@dataclass(frozen=True)
+class RunOutput:
+    """Where `vlmpc run` writes, and what (declared as the run options are: flags and
+    ``--config`` keys from the fields).
+
+    Attributes:
+        out: the output directory.
+        no_figures: skip the per-step PNGs.
+    """
+
+    out: str = field(default="runs/run", metadata={"help": "output directory"})
+    no_figures: bool = field(default=False, metadata={"help": "skip the per-step PNGs"})
+
+
+RUN_OUTPUT = tuple(RunOutput.__dataclass_fields__)
+
+
+@dataclass(frozen=True)
+class RunRequest:
+    """What one `vlmpc run` does, validated: the episode, the robot (None: simulate), the
+    output."""
+
+    episode: EpisodeConfig
+    robot: RobotOptions | None
+    output: RunOutput
+
+
+def add_episode_arguments(
+    p: argparse.ArgumentParser, single: bool = True, robot: bool = False
+) -> None:
     """The options that define an episode, derived from `EpisodeConfig` (shared by `vlmpc run`
     and `vlmpc bench planner`); without ``single`` the per-episode identity (task, instance,
-    method, seed) is left to the caller."""
-    add_config_flag(p)
+    method, seed) is left to the caller; ``robot``: ``--config`` takes a robot's table."""
+    add_config_flag(p, robot=robot)
     own = ("task", "instance", "method", "seed") if not single else ()
     add_dataclass_flags(p, EpisodeConfig, exclude=(*own, *RunOptions.__dataclass_fields__))
     add_dataclass_flags(p, RunOptions)
@@ -78,23 +113,13 @@ def add_episode_arguments(p: argparse.ArgumentParser, single: bool = True) -> No
 
 
 def add_arguments(p: argparse.ArgumentParser) -> None:
-    add_episode_arguments(p)
-    p.add_argument("--out", default="runs/run", help="output directory (default runs/run)")
-    p.add_argument("--no-figures", action="store_true", help="skip the per-step PNGs")
+    add_episode_arguments(p, robot=True)
+    add_dataclass_flags(p, RunOutput)
     robot = p.add_argument_group(
-        "a robot (vlmpc.robots): the same planner on hardware; --robot-* come from the robot's "
-        "config (vlmpc.robots.registry)"
+        f"a robot (vlmpc.robots: {' | '.join(robot_names())}): the same planner on hardware; "
+        "--robot-* come from the robot's config (vlmpc.robots.registry)"
     )
-    robot.add_argument(
-        "--robot", default=None, help=f"robot name: {' | '.join(robot_names())} (default: simulate)"
-    )
-    robot.add_argument(
-        "--camera", default=None, help="opencv:INDEX | opencv:FILE | realsense[:SERIAL]"
-    )
-    robot.add_argument(
-        "--dry-run", action="store_true", help="connect, observe and plan; print, never send"
-    )
-    robot.add_argument("--goal-image", default=None, help="goal image file (same camera)")
+    add_dataclass_flags(robot, RobotOptions)
     add_robot_flags(robot)
 
 
@@ -105,59 +130,60 @@ def episode_config(args: argparse.Namespace, **overrides: Any) -> EpisodeConfig:
     return EpisodeConfig(**fields)
 
 
-def _robot_episode(args: argparse.Namespace, figures: bool) -> tuple[Any, Any]:
-    """The robot's episode (not yet connected) and the robot (a `SafeRobot` for real arms)."""
-    from vlmpc.evaluation.robot_run import (
-        build_robot_episode,
-        check_robot_options,
-        read_goal_image,
-    )
-    from vlmpc.robots.registry import get_robot, make_robot
+def run_request(args: argparse.Namespace) -> RunRequest:
+    """What the parsed options describe: `vlmpc run`'s options gathered once (flags and
+    ``--config``) and validated once, each by `vlmpc.values.parse_value` and its config
+    (`vlmpc.commands.options`)."""
+    from vlmpc.robots.registry import get_robot
 
-    spec = get_robot(args.robot)
-    robot_conf = robot_config(spec, given_robot_flags(args))
-    overrides: dict[str, Any] = {"goal": "image" if args.goal_image else "language"}
-    if "env" not in collect_options(args, EpisodeConfig) and spec.twin is not None:
-        overrides["env"] = spec.twin  # the robot's simulated twin
-    config = episode_config(args, **overrides)
-    check_robot_options(config, args.goal_image is not None)
-    size = config.world.image_size
-    goal, note = read_goal_image(args.goal_image, size) if args.goal_image else (None, {})
-    robot = make_robot(
-        args.robot,
-        robot_conf,
-        args.camera,
-        dry_run=args.dry_run,
-        image_size=(size, size),
-        echo=print if args.dry_run else None,
-    )
-    return build_robot_episode(config, robot, goal, keep_videos=figures, goal_note=note), robot
+    own = cli_fields(RobotOptions)
+    names = [*EpisodeConfig.__dataclass_fields__, *(f.name for f in own), *RUN_OUTPUT]
+    given = given_options(args, names, tables=("planner", "robot"))
+    chosen = typed_options({f.name: given[f.name] for f in own if f.name in given}, RobotOptions)
+    output = RunOutput(**typed_options({k: given[k] for k in RUN_OUTPUT if k in given}, RunOutput))
+    fields = given_robot_flags(given)
+    episode = typed_options(given, EpisodeConfig)
+    if chosen.get("robot") is None:
+        named = [f"--robot-{n.replace('_', '-')}" for n in fields]
+        named += [f"--{f.replace('_', '-')}" for f in ("camera", "goal_image") if chosen.get(f)]
+        if named:
+            raise ValueError(f"{named[0]} needs --robot")
+        return RunRequest(EpisodeConfig(**episode), None, output)
+    spec = get_robot(chosen["robot"])
+    robot = RobotOptions(**chosen, robot_config=robot_config(spec, fields))
+    episode["goal"] = "image" if robot.goal_image else "language"
+    if "env" not in given and spec.twin is not None:
+        episode["env"] = spec.twin  # the robot's simulated twin
+    return RunRequest(EpisodeConfig(**episode), robot, output)
 
 
 SAFETY_STOP_EXIT = 3  # the exit status of a run that a safety stop ended
 
 
-def _run_robot(
-    args: argparse.Namespace, out: Path, figures: bool, viewer: Any = None
-) -> tuple[Any, Any] | int:
+def _robot_env(episode: Any) -> Any:
+    """The `RobotEnv` of a robot's episode."""
+    from vlmpc.robots.env import RobotEnv
+
+    env = episode.env
+    if not isinstance(env, RobotEnv):
+        raise TypeError(f"a robot's episode has a RobotEnv, not {type(env).__name__}")
+    return env
+
+
+def _play_robot(
+    episode: Any, robot: RobotOptions, out: Path, figures: bool, viewer: Any = None
+) -> Any:
     """The robot's episode played; an int is the exit status of a run that ended early."""
     from vlmpc.evaluation.record import play
     from vlmpc.robots.base import RobotError, SafetyStop
-    from vlmpc.robots.extras import MissingExtra
 
-    try:
-        episode, robot = _robot_episode(args, figures)
-        robot.connect()  # installs the safety layer's signal handlers
-    except (RobotError, MissingExtra) as err:
-        print(f"vlmpc run: error: --robot {args.robot}: {err}", file=sys.stderr)
-        return 2
     try:
         summary = play(episode, out, figures=figures, observers=_observers(viewer, episode))
     except SafetyStop as stop:  # before the first step: nothing was sent, nothing to record
         print(f"vlmpc run: {stop}: the robot was stopped before its first step", file=sys.stderr)
         return SAFETY_STOP_EXIT
     except RobotError as err:  # a robot without the safety layer (a simulator) failed
-        print(f"vlmpc run: error: --robot {args.robot}: {err}", file=sys.stderr)
+        print(f"vlmpc run: error: --robot {robot.robot}: {err}", file=sys.stderr)
         return SAFETY_STOP_EXIT
     finally:
         episode.close()  # stops and disconnects
@@ -169,11 +195,11 @@ def _run_robot(
             f"wrote {out}/episode.json",
             file=sys.stderr,
         )
-        tripped = getattr(robot, "tripped", None)
+        tripped = getattr(_robot_env(episode).robot, "tripped", None)
         if reason == "safety_stop":
             return SAFETY_STOP_EXIT
         return 143 if tripped is not None and "SIGTERM" in str(tripped) else 130
-    return episode, summary
+    return summary
 
 
 def _observers(viewer: Any, episode: Any) -> list[Any]:
@@ -184,18 +210,18 @@ def _observers(viewer: Any, episode: Any) -> list[Any]:
 def run(args: argparse.Namespace) -> int:
     from vlmpc.atomic import output_dir
 
+    request = run_request(args)  # every option checked before anything is built
     viewer = None
-    view = collect_options(args, EpisodeConfig).get("view")
-    if view is not None:  # before anything is built: a missing extra is one line, exit 2
+    if request.episode.view is not None:  # before anything is built: a missing extra is one line
         from vlmpc.view.cli import open_viewer
 
-        viewer = open_viewer(str(view), "vlmpc run")
+        viewer = open_viewer(str(request.episode.view), "vlmpc run")
         if viewer is None:
             return 2
     try:
         # checked before the episode is built; removed again if the run fails before writing
-        with output_dir(args.out, "--out") as out:
-            status = _run(args, out, viewer)
+        with output_dir(request.output.out, "--out") as out:
+            status = _run(request, out, viewer)
     finally:
         if viewer is not None:
             viewer.close()
@@ -204,23 +230,26 @@ def run(args: argparse.Namespace) -> int:
     return status
 
 
-def _run(args: argparse.Namespace, out: Path, viewer: Any = None) -> int:
+def _run(request: RunRequest, out: Path, viewer: Any = None) -> int:
     from vlmpc.evaluation.compose import build_episode
     from vlmpc.evaluation.record import play
+    from vlmpc.robots.base import RobotError
+    from vlmpc.robots.extras import MissingExtra
 
-    figures = not args.no_figures
-    if args.robot is not None:
-        played = _run_robot(args, out, figures, viewer)
+    config, robot = request.episode, request.robot
+    figures = not request.output.no_figures
+    if robot is not None:
+        try:
+            episode = build_episode(config, keep_videos=figures, robot=robot)
+            _robot_env(episode).robot.connect()  # installs the safety layer's signal handlers
+        except (RobotError, MissingExtra) as err:
+            print(f"vlmpc run: error: --robot {robot.robot}: {err}", file=sys.stderr)
+            return 2
+        played = _play_robot(episode, robot, out, figures, viewer)
         if isinstance(played, int):
             return played
-        episode, summary = played
-        config = episode.config
+        summary = played
     else:
-        given = [f"--robot-{n.replace('_', '-')}" for n in given_robot_flags(args)]
-        given += [f"--{f.replace('_', '-')}" for f in ("camera", "goal_image") if getattr(args, f)]
-        if given:
-            raise ValueError(f"{given[0]} needs --robot")
-        config = episode_config(args)
         episode = build_episode(config, keep_videos=figures)
         parsed = episode.description.get("parsed_goal")
         if parsed:  # a world that reads the instruction: say how, before acting on it
@@ -237,6 +266,6 @@ def _run(args: argparse.Namespace, out: Path, viewer: Any = None) -> int:
         f"predictor {d['predictor']}, N={d['num_samples']} T={d['horizon']}, look {look}): "
         f"success={summary['success']} after {summary['steps']} steps "
         f"({summary['stop_reason']}), {summary['wall_s']:.1f} s; wrote {out}/episode.mp4, "
-        "episode.json" + ("" if args.no_figures else ", steps/*.png")
+        "episode.json" + (", steps/*.png" if figures else "")
     )
     return 0
