@@ -50,7 +50,15 @@ from vlmpc.tracking import (
     insert_fixed_box,
     localization_boxes,
 )
-from vlmpc.types import ActionSpace, Box, Localization, Observation, PlanResult, Task
+from vlmpc.types import (
+    ActionSpace,
+    Box,
+    CostWeight,
+    Localization,
+    Observation,
+    PlanResult,
+    Task,
+)
 from vlmpc.vlm.base import VLM
 
 __all__ = [
@@ -131,28 +139,29 @@ class VLMPCPlanner:
 
     def _weight(
         self, obs: Observation, task: Task, notes: list[str], fallbacks: list[str]
-    ) -> float:
-        """w_D: fixed by the ablation, else φ_D; 0 without a goal image."""
+    ) -> tuple[float, CostWeight | None]:
+        """w_D: fixed by the ablation, else φ_D; 0 without a goal image. Returns w_D and φ_D's
+        reply (None when φ_D was not asked)."""
         method = self.config.method
         if method == "vlmpc-pd":
             if task.goal_image is None:
                 raise ValueError(
                     "method 'vlmpc-pd' (pixel cost only) needs a task with a goal_image"
                 )
-            return 1.0
+            return 1.0, None
         if method == "vlmpc-vs":
-            return 0.0
+            return 0.0, None
         if task.goal_image is None:
             notes.append("no goal image: w_D = 0 (VLM-assisted cost only)")
-            return 0.0
+            return 0.0, None
         reply = self.vlm.choose_weight(obs, task)
         if reply.fallback:
             fallbacks.append(f"weight: {reply.fallback}")
         cap = self.config.pixel_weight_cap
         if cap is not None and reply.w_pixel > cap:
             notes.append(f"w_D {reply.w_pixel:g} capped at {cap:g}")
-            return cap
-        return float(reply.w_pixel)
+            return cap, reply
+        return float(reply.w_pixel), reply
 
     def score(
         self,
@@ -232,7 +241,7 @@ class VLMPCPlanner:
             if self.config.rs_drop_mu_sub:
                 mu_sub = np.zeros(space.dim)
         # φ_D: the switcher's weight w_D (eq. 14), asked before φ_C so unused costs are skipped.
-        w_pixel = self._weight(obs, task, notes, fallbacks)
+        w_pixel, weight = self._weight(obs, task, notes, fallbacks)
         boxes: list[Box] | None = None
         names: tuple[str, ...] = ()
         subgoal_fixed = False
@@ -298,6 +307,7 @@ class VLMPCPlanner:
             done=bool(proposal.done),
             localization=loc,
             direction=proposal,
+            weight=weight,
             cost_terms={
                 "attraction": breakdown.attraction,
                 "repulsion": breakdown.repulsion,

@@ -285,6 +285,7 @@ class DirectionProposal:
         done: the VLM judges the task complete.
         fallback: None for a genuine reply, else why a fallback was used.
         privileged: True when produced from simulator knowledge (the oracle).
+        text: the model's raw reply ("" for offline VLMs), shown by the viewer.
     """
 
     signs: dict[str, int]
@@ -293,6 +294,7 @@ class DirectionProposal:
     done: bool = False
     fallback: str | None = None
     privileged: bool = False
+    text: str = ""
 
 
 @dataclass(frozen=True)
@@ -306,6 +308,7 @@ class Localization:
         subgoal_name / interference_names: what the boxes are.
         subgoal_fixed: s_t is a place rather than an object: it stays where it is in every
             predicted frame instead of being tracked.
+        text: the model's raw reply ("" for offline VLMs), shown by the viewer.
     """
 
     end_effector: Box | None
@@ -316,15 +319,18 @@ class Localization:
     fallback: str | None = None
     privileged: bool = False
     subgoal_fixed: bool = False
+    text: str = ""
 
 
 @dataclass(frozen=True)
 class CostWeight:
-    """φ_D reply (eq. 14): w_D ∈ {0, 0.5, 1}, the weight of the pixel cost."""
+    """φ_D reply (eq. 14): w_D ∈ {0, 0.5, 1}, the weight of the pixel cost (``text``: the
+    model's raw reply, "" for offline VLMs)."""
 
     w_pixel: float
     fallback: str | None = None
     privileged: bool = False
+    text: str = ""
 
     def __post_init__(self) -> None:
         if self.w_pixel not in (0.0, 0.5, 1.0):
@@ -376,6 +382,7 @@ class PlanResult:
         localization: the φ_C reply of this step (boxes in pixels of O_t), or None when φ_C
             was not asked.
         direction: the φ_s reply of this step, or None when φ_s was not asked.
+        weight: the φ_D reply of this step, or None when φ_D was not asked.
     """
 
     action: np.ndarray
@@ -398,3 +405,4 @@ class PlanResult:
     fallbacks: list[str] = field(default_factory=list)
     localization: Localization | None = None
     direction: DirectionProposal | None = None
+    weight: CostWeight | None = None

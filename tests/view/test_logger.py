@@ -2,6 +2,7 @@
 
 from __future__ import annotations
 
+from dataclasses import replace
 from pathlib import Path
 
 import numpy as np
@@ -74,6 +75,26 @@ def test_the_top_candidates_are_the_chosen_then_the_cheapest() -> None:
     )  # fmt: skip
     assert top_candidates(plan, 3) == [2, 3, 0]  # the invalid cheap one (n = 4) is left out
     assert top_candidates(plan, 1) == [2]
+
+
+def test_the_step_summary_quotes_the_models_reply_text() -> None:
+    from vlmpc.types import CostWeight, DirectionProposal, PlanResult
+    from vlmpc.view.logger import step_summary
+
+    zeros = np.zeros(3)
+    said = '{"dx": "+", "dy": "0", "target": "red button"}'
+    plan = PlanResult(
+        action=np.zeros(2), chosen=0, mu_vlm=np.zeros(2), mu_sub=np.zeros(2), mu=np.zeros(2),
+        samples=np.zeros((3, 2, 2)), pixel_cost=zeros, knowledge_cost=zeros, total_cost=zeros,
+        w_pixel=1.0, valid=np.ones(3, bool),
+        direction=DirectionProposal(signs={"dx": 1, "dy": 0}, target="red button", text=said),
+        weight=CostWeight(w_pixel=1.0, text="w_pixel: 1\none stage"),
+    )  # fmt: skip
+    text = step_summary(plan, [0], [])
+    assert f"> {said}" in text  # φ_s's raw reply, quoted
+    assert "> w_pixel: 1\n> one stage" in text  # φ_D's, line by line
+    offline = step_summary(replace(plan, direction=replace(plan.direction, text="")), [0], [])
+    assert said not in offline and offline.count(">") == 2  # nothing to quote but φ_D's lines
 
 
 def _free_port() -> int:

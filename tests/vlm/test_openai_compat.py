@@ -49,7 +49,10 @@ def test_valid_json_direction_and_request_shape(chat_server: ChatServer, secret_
     vlm = backend(chat_server, secret_env)
     reply = vlm.propose_direction(make_obs(), lang_task(), ROBODESK_SPACE)
     assert reply == DirectionProposal(
-        signs={"dx": -1, "dy": 0, "dz": 1, "wrist": 0}, gripper=1, target="red button"
+        signs={"dx": -1, "dy": 0, "dz": 1, "wrist": 0},
+        gripper=1,
+        target="red button",
+        text=json.dumps(DIRECTION),  # the raw reply, kept for the viewer
     )
     (req,) = chat_server.requests
     assert chat_server.headers[0]["authorization"] == f"Bearer {SECRET}"
@@ -64,9 +67,10 @@ def test_valid_json_direction_and_request_shape(chat_server: ChatServer, secret_
 
 
 def test_goal_image_is_sent_second(chat_server: ChatServer, secret_env: str) -> None:
-    chat_server.push(Reply('{"reasoning": "one button", "w_pixel": 1}'))
+    said = '{"reasoning": "one button", "w_pixel": 1}'
+    chat_server.push(Reply(said))
     vlm = backend(chat_server, secret_env)
-    assert vlm.choose_weight(make_obs(), goal_task()) == CostWeight(w_pixel=1.0)
+    assert vlm.choose_weight(make_obs(), goal_task()) == CostWeight(w_pixel=1.0, text=said)
     content = chat_server.requests[0]["messages"][0]["content"]
     assert [c["type"] for c in content] == ["text", "image_url", "image_url"]
 

@@ -37,7 +37,7 @@ from vlmpc.control import StepRecord
 from vlmpc.evaluation.viz import BLUE, GREEN, RED, localization_pairs
 from vlmpc.types import ActionSpace, Observation, PlanResult, Task
 
-__all__ = ["RerunStepLogger", "top_candidates"]
+__all__ = ["RerunStepLogger", "step_summary", "top_candidates"]
 
 
 def top_candidates(plan: PlanResult, k: int) -> list[int]:
@@ -131,7 +131,8 @@ class RerunStepLogger:
             stream.log("camera/boxes", rr.Clear(recursive=False))
         top = top_candidates(plan, self.top_k)
         stream.log(
-            "plan/summary", rr.TextDocument(_summary(plan, top, pairs), media_type="text/markdown")
+            "plan/summary",
+            rr.TextDocument(step_summary(plan, top, pairs), media_type="text/markdown"),
         )
         stream.log("cost/candidates", rr.BarChart(_finite(plan.total_cost)))
         n = plan.chosen
@@ -199,7 +200,7 @@ class RerunStepLogger:
         stream.log("camera", rr.Image(obs.image))
 
 
-def _summary(plan: PlanResult, top: list[int], pairs: list[tuple[str, Any]]) -> str:
+def step_summary(plan: PlanResult, top: list[int], pairs: list[tuple[str, Any]]) -> str:
     """The step's VLM replies and the top-k candidates' costs as markdown (one paragraph each)."""
     parts: list[str] = []
     d = plan.direction
@@ -209,13 +210,16 @@ def _summary(plan: PlanResult, top: list[int], pairs: list[tuple[str, Any]]) -> 
         parts.append(
             f"**φ_s** {signs}{grip}; target {d.target or '-'}; done {d.done}"
             + _fallback(d.fallback)
+            + _said(d.text)
         )
     if plan.localization is not None:
         boxes = "; ".join(
             f"{name} [{', '.join(f'{v:.0f}' for v in box.as_array())}]" for name, box in pairs
         )
-        parts.append(f"**φ_C** {boxes or 'no boxes'}" + _fallback(plan.localization.fallback))
-    parts.append(f"**φ_D** w_D = {plan.w_pixel:g}")
+        loc = plan.localization
+        parts.append(f"**φ_C** {boxes or 'no boxes'}" + _fallback(loc.fallback) + _said(loc.text))
+    said = _said(plan.weight.text) if plan.weight is not None else ""
+    parts.append(f"**φ_D** w_D = {plan.w_pixel:g}" + said)
     rows = ["| rank | n | C | C_P | C_VLM |", "|---|---|---|---|---|"]
     for rank, n in enumerate(top):
         rows.append(
@@ -229,6 +233,13 @@ def _summary(plan: PlanResult, top: list[int], pairs: list[tuple[str, Any]]) -> 
     if plan.notes:
         parts.append("\n".join(f"- {note}" for note in plan.notes))
     return "\n\n".join(parts)
+
+
+def _said(text: str) -> str:
+    """The model's raw reply as a quoted block (network VLMs; offline ones say nothing)."""
+    if not text.strip():
+        return ""
+    return "\n\n" + "\n".join(f"> {line}" for line in text.strip().splitlines())
 
 
 def _fallback(reason: str | None) -> str:

@@ -21,11 +21,12 @@ the log. The settings are `vlmpc.vlm.openai_config`, the sending `vlmpc.vlm.open
 
 from __future__ import annotations
 
+import dataclasses
 import functools
 import time
 from collections.abc import Callable
 from dataclasses import dataclass, field
-from typing import Any, TypeVar
+from typing import Any, TypeVar, cast
 
 import numpy as np
 
@@ -285,6 +286,8 @@ class OpenAICompatVLM:
                     continue
                 raise VLMInvalidReply(f"{q.name}: {err}") from err
             self._log(q.name, got, "ok", reask=reask)
+            if isinstance(result, DirectionProposal | Localization | CostWeight):
+                return cast(T, dataclasses.replace(result, text=got.reply.text))
             return result
 
     def _fetch(
