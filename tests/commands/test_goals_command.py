@@ -32,7 +32,7 @@ def test_all_tasks_verifies_the_present_files_and_names_the_absent(
 ) -> None:
     assert main(_verify(one_task)) == 0
     out = capsys.readouterr().out
-    assert f"{TASK}: 30/30 goal states pass" in out
+    assert f"{TASK}: 30/30 instances verify" in out
     assert "grasp_towel, put_banana, wipe_water" in out
 
 
@@ -59,4 +59,4 @@ def test_a_present_file_that_fails_verification_fails(
     goal_states[0] = goals.start_states[0]  # the lamp is still off at the start
     save_goals(one_task, dataclasses.replace(goals, goal_states=goal_states))
     assert main(_verify(one_task)) == 1
-    assert f"{TASK}: 29/30 goal states pass (failing: [0])" in capsys.readouterr().out
+    assert f"{TASK}: 29/30 instances verify (failing: [0])" in capsys.readouterr().out

@@ -123,7 +123,7 @@ def _verify(spec: Any, out: str, tasks: list[str], *, every_task: bool) -> int:
         bad = spec.verify_goals(goals=goals)
         failed += len(bad)
         print(
-            f"{t}: {len(goals) - len(bad)}/{len(goals)} goal states pass"
+            f"{t}: {len(goals) - len(bad)}/{len(goals)} instances verify"
             + (f" (failing: {bad})" if bad else "")
         )
     if absent:

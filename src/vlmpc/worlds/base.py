@@ -327,7 +327,8 @@ class World:
         raise Unsupported(f"the {self.name} world has no goal files (its instances are seeds)")
 
     def verify_goals(self, *, goals: GoalSet) -> list[int]:
-        """The indices of instances whose goal state fails the check."""
+        """The indices of instances that fail the world's check (its goal state's success test;
+        a world may also re-run the instance's demonstration from its start state)."""
         raise Unsupported(f"the {self.name} world has no goal files (its instances are seeds)")
 
     # ---- what the framework asks of every world ------------------------------------------
