@@ -9,6 +9,9 @@ knowledge for the oracle), ``get_state()`` and ``close()``. It gets:
   the seconds the render and the privileged information took in ``last_step_timing``;
 - `observe_after`: the same at the end of a control step, with the physics' seconds too;
 - use as a context manager (``with Env(...) as env:`` closes it).
+
+`Renderers` holds an env's MuJoCo renderers, one per frame size and kind, made on first use: the
+RGB frames and the segmentation (geom id per pixel) its boxes come from.
 """
 
 from __future__ import annotations
@@ -16,11 +19,48 @@ from __future__ import annotations
 import time
 from typing import Any, Self
 
+import mujoco as mj
 import numpy as np
 
 from vlmpc.types import Observation, Privileged
 
-__all__ = ["MujocoEnv"]
+__all__ = ["MujocoEnv", "Renderers"]
+
+
+class Renderers:
+    """The renderers of one MuJoCo model, one per (height, width, segmentation), made on first
+    use (a renderer holds a GL context: making one a frame would cost more than the frame)."""
+
+    def __init__(self, model: mj.MjModel) -> None:
+        self.model = model
+        self._made: dict[tuple[int, int, bool], mj.Renderer] = {}
+
+    def _get(self, height: int, width: int, segmentation: bool) -> mj.Renderer:
+        key = (height, width, segmentation)
+        if key not in self._made:
+            r = mj.Renderer(self.model, height, width)
+            if segmentation:
+                r.enable_segmentation_rendering()
+            self._made[key] = r
+        return self._made[key]
+
+    def rgb(self, data: mj.MjData, camera: str, height: int, width: int) -> np.ndarray:
+        """uint8 (height, width, 3): ``camera``'s frame of ``data``."""
+        r = self._get(height, width, False)
+        r.update_scene(data, camera)
+        return r.render().copy()
+
+    def geom_ids(self, data: mj.MjData, camera: str, height: int, width: int) -> np.ndarray:
+        """(height, width) geom id of every pixel of ``camera``'s frame, −1 where none is seen."""
+        r = self._get(height, width, True)
+        r.update_scene(data, camera)
+        seg = r.render()
+        return np.where(seg[..., 1] == int(mj.mjtObj.mjOBJ_GEOM), seg[..., 0], -1)
+
+    def close(self) -> None:
+        for r in self._made.values():
+            r.close()
+        self._made = {}
 
 
 class MujocoEnv:

@@ -47,7 +47,6 @@ from __future__ import annotations
 import os
 import time
 from collections.abc import Mapping, Sequence
-from typing import Any
 
 os.environ.setdefault("MUJOCO_GL", "egl")
 
@@ -86,7 +85,7 @@ from vlmpc.worlds.board.tasks import (
 from vlmpc.worlds.board.view import APPROACH_CLEARANCE as APPROACH_CLEARANCE
 from vlmpc.worlds.board.view import BoardView
 from vlmpc.worlds.env import StepOutcome
-from vlmpc.worlds.mujoco_env import MujocoEnv
+from vlmpc.worlds.mujoco_env import MujocoEnv, Renderers
 
 __all__ = ["ACTION_SPACE", "SUBSTEPS", "TIMESTEP", "BoardEnv"]
 
@@ -167,7 +166,7 @@ class BoardEnv(BoardView, MujocoEnv):
         self._qadr = {b: int(self.model.joint(b).qposadr[0]) for b in names}
         self._radius = {b: block_radius(b.split("_", 1)[1]) for b in names}
         self._body_geoms = self._geoms_by_body()
-        self._renderers: dict[tuple[Any, ...], mj.Renderer] = {}
+        self._renderers = Renderers(self.model)
         self.goal: BoardGoal = self._fixed_goal or sample_goal(
             task, names, np.random.default_rng(0)
         )
@@ -347,6 +346,4 @@ class BoardEnv(BoardView, MujocoEnv):
         return subgoals(self.goal, self.positions(), self.blocks, self.assignment or None)
 
     def close(self) -> None:
-        for r in self._renderers.values():
-            r.close()
-        self._renderers = {}
+        self._renderers.close()

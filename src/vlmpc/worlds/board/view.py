@@ -23,6 +23,7 @@ from vlmpc.worlds.board.scene import (
 )
 from vlmpc.worlds.board.solvers import next_point
 from vlmpc.worlds.board.tasks import NAME, BoardGoal, Subgoal
+from vlmpc.worlds.mujoco_env import Renderers
 
 APPROACH_CLEARANCE = 0.012  # "behind" point: this gap between effector and block outline
 
@@ -42,7 +43,7 @@ class BoardView:
         data: mj.MjData
         _radius: dict[str, float]
         _body_geoms: dict[str, list[int]]
-        _renderers: dict[tuple[Any, ...], mj.Renderer]
+        _renderers: Renderers
         _oracle_mode: str
         _oracle_block: str
 
@@ -53,12 +54,6 @@ class BoardView:
         def is_success(self) -> bool: ...
 
     # -- rendering ---------------------------------------------------------------------------
-    def _renderer(self, height: int, width: int) -> mj.Renderer:
-        key = (height, width)
-        if key not in self._renderers:
-            self._renderers[key] = mj.Renderer(self.model, height, width)
-        return self._renderers[key]
-
     def render(self, camera: str = "square", size: tuple[int, int] | None = None) -> np.ndarray:
         """An RGB frame, uint8 (H, W, 3): camera "square" (default size image_size²) or
         "frame" (default 180×320)."""
@@ -66,9 +61,7 @@ class BoardView:
             raise ValueError(f"camera must be one of {tuple(CAMERA_FOVY)}, got {camera!r}")
         if size is None:
             size = (self.image_size, self.image_size) if camera == "square" else FRAME_SIZE
-        r = self._renderer(*size)
-        r.update_scene(self.data, camera)
-        return r.render().copy()
+        return self._renderers.rgb(self.data, camera, *size)
 
     def frame(self) -> np.ndarray:
         """Language Table's 180×320 view, uint8 (180, 320, 3)."""
@@ -149,15 +142,7 @@ class BoardView:
 
     def _segmentation(self, camera: str, size: tuple[int, int]) -> np.ndarray:
         """(H, W) geom id of every pixel, -1 where no geom is seen."""
-        key = (size[0], size[1], "seg")
-        if key not in self._renderers:
-            r = mj.Renderer(self.model, size[0], size[1])
-            r.enable_segmentation_rendering()
-            self._renderers[key] = r
-        r = self._renderers[key]
-        r.update_scene(self.data, camera)
-        seg = r.render()
-        return np.where(seg[..., 1] == int(mj.mjtObj.mjOBJ_GEOM), seg[..., 0], -1)
+        return self._renderers.geom_ids(self.data, camera, *size)
 
     def coverage(self, entity: str, camera: str = "square") -> np.ndarray:
         """(H, W) float32, 1 where ``entity`` (a block or "end_effector") is visible in the

@@ -37,7 +37,7 @@ import numpy as np
 from vlmpc.robots.tool_space import TOOL_SPACE
 from vlmpc.types import Box, Observation, Task
 from vlmpc.worlds.env import StepOutcome
-from vlmpc.worlds.mujoco_env import MujocoEnv
+from vlmpc.worlds.mujoco_env import MujocoEnv, Renderers
 from vlmpc.worlds.ur5_table.kinematics import Q_SEED, DlsIK
 from vlmpc.worlds.ur5_table.mechanics import GRASPABLE
 from vlmpc.worlds.ur5_table.parts import find_parts, show_lamp, show_wiped
@@ -77,7 +77,7 @@ from vlmpc.worlds.ur5_table.tasks import (
     tablecloth_for_trial,
     task_for_instruction,
 )
-from vlmpc.worlds.ur5_table.view import Frames, geoms_by_entity, privileged_info, segmentation_boxes
+from vlmpc.worlds.ur5_table.view import geoms_by_entity, privileged_info, segmentation_boxes
 
 __all__ = [
     "EPISODE_STEPS",
@@ -141,7 +141,7 @@ class UR5TableEnv(MujocoEnv):
         self._entities = geoms_by_entity(m, self.objects)
         if "lamp" in self.objects:  # the switch is the lamp task's sub-goal: a box of its own
             self._entities["switch"] = geoms_by_entity(m, ("switch",))["switch"]
-        self._frames = Frames(m)
+        self._frames = Renderers(m)
         self.with_boxes = boxes
         self._fixed_text = instruction
         self.instruction = instruction or default_instruction(task)
@@ -345,14 +345,14 @@ class UR5TableEnv(MujocoEnv):
         return GRASPABLE[held] if held >= 0 else None
 
     def _segmentation(self, size: tuple[int, int]) -> np.ndarray:
-        return self._frames.geom_ids(self.data, size[0])
+        return self._frames.geom_ids(self.data, "front", size[0], size[1])
 
     def render(self, size: int | None = None) -> np.ndarray:
         """An RGB frame of the front camera, uint8 (S, S, 3); S defaults to ``image_size``."""
         s = self.image_size if size is None else size
         if not 16 <= s <= 640:
             raise ValueError(f"frame size must be in [16, 640], got {s}")
-        return self._frames.rgb(self.data, s)
+        return self._frames.rgb(self.data, "front", s, s)
 
     def render_view(self, size: int = 256) -> np.ndarray:
         """A larger frame for videos, uint8 (size, size, 3)."""
@@ -360,14 +360,17 @@ class UR5TableEnv(MujocoEnv):
 
     def boxes(self) -> dict[str, Box]:
         """Boxes (xyxy pixels of the observation) of the visible entities, from segmentation."""
-        return segmentation_boxes(self._frames.geom_ids(self.data, self.image_size), self._entities)
+        return segmentation_boxes(
+            self._segmentation((self.image_size, self.image_size)),
+            self._entities,
+        )
 
     def coverage(self, entity: str) -> np.ndarray:
         """(H, W) float32, 1 where ``entity`` (an object or "end_effector") is visible in the
         observation-size frame, else 0 (one segmentation sample a pixel)."""
         if entity not in self._entities:
             raise ValueError(f"entity must be one of {tuple(self._entities)}, got {entity!r}")
-        ids = self._frames.geom_ids(self.data, self.image_size)
+        ids = self._segmentation((self.image_size, self.image_size))
         return np.isin(ids, self._entities[entity]).astype(np.float32)
 
     def privileged(self) -> dict[str, Any]:

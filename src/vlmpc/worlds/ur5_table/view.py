@@ -30,7 +30,7 @@ from vlmpc.types import Box
 from vlmpc.worlds.ur5_table.solvers import plan
 from vlmpc.worlds.ur5_table.table_state import TableState
 
-__all__ = ["Frames", "TableView", "geoms_by_entity", "privileged_info", "segmentation_boxes"]
+__all__ = ["TableView", "geoms_by_entity", "privileged_info", "segmentation_boxes"]
 
 
 class TableView(Protocol):
@@ -55,41 +55,6 @@ class TableView(Protocol):
     def is_success(self) -> bool: ...
 
     def boxes(self) -> dict[str, Box]: ...
-
-
-class Frames:
-    """Renderers of the front camera, one per (size, kind), made on first use."""
-
-    def __init__(self, model: mj.MjModel) -> None:
-        self.model = model
-        self._renderers: dict[tuple[int, bool], mj.Renderer] = {}
-
-    def _get(self, size: int, segmentation: bool) -> mj.Renderer:
-        key = (size, segmentation)
-        if key not in self._renderers:
-            r = mj.Renderer(self.model, size, size)
-            if segmentation:
-                r.enable_segmentation_rendering()
-            self._renderers[key] = r
-        return self._renderers[key]
-
-    def rgb(self, data: mj.MjData, size: int) -> np.ndarray:
-        """uint8 (size, size, 3) frame."""
-        r = self._get(size, False)
-        r.update_scene(data, "front")
-        return r.render().copy()
-
-    def geom_ids(self, data: mj.MjData, size: int) -> np.ndarray:
-        """(size, size) geom id of every pixel, −1 where no geom is seen."""
-        r = self._get(size, True)
-        r.update_scene(data, "front")
-        seg = r.render()
-        return np.where(seg[..., 1] == int(mj.mjtObj.mjOBJ_GEOM), seg[..., 0], -1)
-
-    def close(self) -> None:
-        for r in self._renderers.values():
-            r.close()
-        self._renderers = {}
 
 
 def geoms_by_entity(model: mj.MjModel, objects: tuple[str, ...]) -> dict[str, np.ndarray]:
