@@ -81,6 +81,11 @@ class RunOptions:
         goal_look: "run" re-renders goal images in the episode's look from the stored goal
             states where the world can (else warns); "file" keeps the goal file's images (and
             warns when their look is not the episode's).
+        arm_model: an MJCF file of the robot arm in place of the world's own (worlds with
+            ``World.arm_models``; others refuse it), e.g. a UR5e model of MuJoCo Menagerie.
+        arm_joints: the arm model's six joint names, base to flange ("a,b,c,d,e,f"); None = the
+            world's default naming.
+        arm_site: the arm model's tool site (the flange); None = the world's default naming.
         view: stream each step to Rerun (`vlmpc.view`): "native" (the viewer; what ``--view``
             alone means), "web" (the web viewer on localhost) or a FILE.rrd to record to; None =
             no viewer. How a run is watched, not what it is: a resumed `vlmpc eval` may change it.
@@ -127,6 +132,21 @@ class RunOptions:
     goal_look: str = field(
         default="run",
         metadata=_opt("run: re-render goal images in the run's look; file: keep them"),
+    )
+    arm_model: str | None = field(
+        default=None,
+        metadata=_opt(
+            "MJCF FILE of the robot arm in place of the world's (worlds that take one)",
+            metavar="FILE",
+            shown="the world's own arm",
+        ),
+    )
+    arm_joints: tuple[str, ...] | None = field(
+        default=None,
+        metadata=_opt("the arm model's 6 joints, base to flange: a,b,c,d,e,f", shown="UR names"),
+    )
+    arm_site: str | None = field(
+        default=None, metadata=_opt("the arm model's tool (flange) site", shown="UR names")
     )
     view: str | None = field(
         default=None,
@@ -187,6 +207,7 @@ def resolve_options(options: RunOptions, spec: World, methods: tuple[str, ...]) 
         if value is not None and value < 1:
             raise ValueError(f"{flag_for(name)} must be >= 1 or unset, got {value}")
     _resolve_look(options, spec)
+    _resolve_arm(options, spec)
     if not isinstance(options.planner, Mapping):
         raise ValueError(f"planner overrides must be a mapping, got {options.planner!r}")
     # fails early, naming a bad key or value; the record keeps the validated values
@@ -220,6 +241,23 @@ def _resolve_look(options: RunOptions, spec: World) -> None:
             f"--table-rgb, --light-scale, --appearance-suite: the {spec.name} world has no "
             f"appearance options (worlds with them: {', '.join(with_looks) or 'none'})"
         )
+
+
+def _resolve_arm(options: RunOptions, spec: World) -> None:
+    """Checks that the arm options go together and that the world takes an arm model (the
+    world checks the file itself, `World.validate`)."""
+    if options.arm_model is None:
+        if options.arm_joints is not None or options.arm_site is not None:
+            raise ValueError("--arm-joints and --arm-site name parts of --arm-model FILE: give it")
+        return
+    if not spec.arm_models:
+        takers = [n for n in world_names() if get_world(n).arm_models]
+        raise ValueError(
+            f"--arm-model: the {spec.name} world takes no arm model "
+            f"(worlds that do: {', '.join(takers) or 'none'})"
+        )
+    if options.arm_joints is not None:
+        object.__setattr__(options, "arm_joints", tuple(options.arm_joints))
 
 
 def look_of(options: RunOptions, instance: int) -> Any:
@@ -312,6 +350,9 @@ class EpisodeConfig(RunOptions):
             predictor_size=predictor_size,
             table_rgb=look.table_rgb,
             light_scale=look.light_scale,
+            arm_model=self.arm_model,
+            arm_joints=self.arm_joints,
+            arm_site=self.arm_site,
         )
 
     def look(self) -> Any:

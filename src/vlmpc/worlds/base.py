@@ -63,6 +63,10 @@ class WorldRequest:
         predictor_size: the DMVFN-Act checkpoint's frame size when known, else None.
         table_rgb, light_scale: the episode's look (`vlmpc.appearance.Look`); worlds without
             ``World.appearance`` only ever get the default (None, 1.0).
+        arm_model: an MJCF file of the world's robot arm to use in place of its own, or None;
+            worlds without ``World.arm_models`` only ever get None.
+        arm_joints: the arm model's joint names (the world's default naming when None).
+        arm_site: the arm model's tool site (the world's default naming when None).
     """
 
     task: str
@@ -76,6 +80,9 @@ class WorldRequest:
     predictor_size: int | None = None
     table_rgb: tuple[float, float, float] | None = None
     light_scale: float = 1.0
+    arm_model: str | None = None
+    arm_joints: tuple[str, ...] | None = None
+    arm_site: str | None = None
 
 
 @dataclass
@@ -178,6 +185,8 @@ class World:
         quality_presets: their names, the reference first (`vlmpc bench env`).
         appearance: its build honours ``WorldRequest.table_rgb`` and ``light_scale`` (others
             refuse a look other than the default).
+        arm_models: its build puts ``WorldRequest.arm_model`` (a user's MJCF of its arm) in
+            place of its own arm (others refuse the option).
         state_dim: the recorded state's length when fixed (checked), else None.
         goal_demo_steps: the default demonstration length of `generate_goals`.
         is_default: ``--env`` / ``--suite`` mean this world when not given
@@ -207,6 +216,7 @@ class World:
     render_quality: ClassVar[bool] = False
     quality_presets: ClassVar[tuple[str, ...]] = ()
     appearance: ClassVar[bool] = False
+    arm_models: ClassVar[bool] = False
     state_dim: ClassVar[int | None] = None
     goal_demo_steps: ClassVar[int] = 15
     is_default: ClassVar[bool] = False

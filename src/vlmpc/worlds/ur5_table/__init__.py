@@ -6,6 +6,12 @@ every 10 instances — and instruction paraphrase). Actions are `TOOL_SPACE` (3 
 a unit); observations 64 px (the goal images'). An episode has at most ``EPISODE_STEPS`` = 60 env
 steps: the scripted solvers need at most 48 (docs/results/ur5_table/physics.md). The env is
 `vlmpc.worlds.ur5_table.env` (imported only when a world is built: this module loads no physics).
+
+``--arm-model FILE`` (``WorldRequest.arm_model``) puts a user's UR5 / UR5e MJCF in place of the
+built-in arm (`ur5_table.arm_model`: what the file must name, what the world keeps). A goal
+instance's start, recorded with the built-in arm, then begins with the loaded arm re-posed by
+the IK at the start's tool position (`UR5TableEnv.arm_start`); its goal image still shows the
+built-in arm.
 """
 
 from __future__ import annotations
@@ -72,6 +78,16 @@ AXIS_HINTS: dict[str, str] = {
 }
 
 
+def _arm(request: WorldRequest) -> Any:
+    """The request's checked arm model (`ur5_table.arm_model.ArmModel`), or None."""
+    if request.arm_model is None:
+        return None
+    from vlmpc.worlds.ur5_table.arm_model import read_arm
+
+    joints = None if request.arm_joints is None else tuple(request.arm_joints)
+    return read_arm(request.arm_model, joints, request.arm_site)[0]
+
+
 class _TableStates:
     """One env per task at one frame size: recorded states of the four tasks differ in length,
     so `restore` picks the env whose state has the recorded one's length."""
@@ -136,12 +152,14 @@ class UR5TableWorld(GoalFileWorld):
     axis_hints = AXIS_HINTS
     goals_module = "vlmpc.worlds.ur5_table.goals"
     goal_demo_steps = MAX_STEPS
+    arm_models = True
 
     def task_for_instruction(self, instruction: str) -> str:
         return task_for_instruction(instruction)
 
     def validate(self, request: WorldRequest) -> None:
         check_task(request.task)
+        _arm(request)
         if request.image_size not in (None, IMAGE_SIZE):
             raise ValueError(
                 f"--image-size must be {IMAGE_SIZE} for {NAME} (its goal images), "
@@ -171,25 +189,41 @@ class UR5TableWorld(GoalFileWorld):
                 f"got {j}"
             )
         instruction = request.instruction or str(goals.instructions[j])
+        arm = _arm(request)
         env = UR5TableEnv(
             request.task,
             image_size=IMAGE_SIZE,
             tablecloth=str(goals.tablecloths[j]),
             instruction=instruction,
             boxes=request.oracle,
+            arm=arm,
         )
         task = Task(request.task, instruction, goals.goal_images[j])
-        details = {"instruction": instruction, "tablecloth": str(goals.tablecloths[j])}
-        return WorldBuild(
-            env, task, goals.start_states[j], details=details, goal_state=goals.goal_states[j]
-        )
+        details: dict[str, Any] = {
+            "instruction": instruction,
+            "tablecloth": str(goals.tablecloths[j]),
+        }
+        start = goals.start_states[j]
+        if arm is not None:
+            start = env.arm_start(start)
+            details["arm_model"] = {
+                "file": arm.path,
+                "sha256": arm.sha256,
+                "joints": list(arm.joints),
+                "site": arm.site,
+            }
+        return WorldBuild(env, task, start, details=details, goal_state=goals.goal_states[j])
 
     def copy(self, live: Any) -> Any:
         from vlmpc.worlds.ur5_table.env import UR5TableEnv
 
         # only frames are read from the copy; its state (set by the predictor) carries the cloth
         return UR5TableEnv(
-            live.task, image_size=live.image_size, tablecloth=live.tablecloth, boxes=False
+            live.task,
+            image_size=live.image_size,
+            tablecloth=live.tablecloth,
+            boxes=False,
+            arm=live.arm,
         )
 
     def make_env(self, *, task: str, image_size: int, quality: str = "fast") -> Any:

@@ -38,7 +38,8 @@ from vlmpc.robots.tool_space import TOOL_SPACE
 from vlmpc.types import Box, Observation, Task
 from vlmpc.worlds.env import StepOutcome
 from vlmpc.worlds.mujoco_env import MujocoEnv
-from vlmpc.worlds.ur5_table.kinematics import Q_SEED, DlsIK
+from vlmpc.worlds.ur5_table.arm_model import ArmModel, arm_seed, build_model, read_arm
+from vlmpc.worlds.ur5_table.kinematics import DlsIK
 from vlmpc.worlds.ur5_table.mechanics import GRASPABLE
 from vlmpc.worlds.ur5_table.parts import find_parts, show_lamp, show_wiped
 from vlmpc.worlds.ur5_table.scene import OBJECTS, TABLECLOTHS, build_mjcf
@@ -102,6 +103,7 @@ class UR5TableEnv(MujocoEnv):
         boxes: attach segmentation boxes to each observation's privileged information.
         timestep, substeps: physics settings (a control step lasts timestep · substeps).
         shadows, offsamples: render settings (see `docs/results/ur5_table` for their cost).
+        arm: an arm model file in place of the built-in UR5 (`ur5_table.arm_model`), or None.
     """
 
     action_space = TOOL_SPACE
@@ -118,6 +120,7 @@ class UR5TableEnv(MujocoEnv):
         substeps: int = SUBSTEPS,
         shadows: bool = False,
         offsamples: int = 0,
+        arm: ArmModel | None = None,
     ) -> None:
         self.task = check_task(task)
         if not 32 <= image_size <= 512:
@@ -133,11 +136,19 @@ class UR5TableEnv(MujocoEnv):
         xml = build_mjcf(
             self.objects, TABLECLOTHS[tablecloth], timestep, "articulated", shadows, offsamples
         )
-        self.model = mj.MjModel.from_xml_string(xml)
+        self._xml = xml
+        self.arm = arm
+        if arm is None:
+            self.model = mj.MjModel.from_xml_string(xml)
+            self._ik = DlsIK(self.model)
+        else:
+            _, spec = read_arm(arm.path, arm.joints, arm.site)
+            self.model = build_model(xml, arm, spec)
+            seed = arm_seed(self.model, arm)
+            self._ik = DlsIK(self.model, arm.world_joints, seed, limited=True)
         self.data = mj.MjData(self.model)
-        self._ik = DlsIK(self.model)
         m = self.model
-        self._parts = find_parts(m, self.objects)
+        self._parts = find_parts(m, self.objects, self._ik.joints)
         self._entities = geoms_by_entity(m, self.objects)
         if "lamp" in self.objects:  # the switch is the lamp task's sub-goal: a box of its own
             self._entities["switch"] = geoms_by_entity(m, ("switch",))["switch"]
@@ -227,7 +238,47 @@ class UR5TableEnv(MujocoEnv):
         ``TOOL_LO``..``TOOL_HI`` and an IK residual under 2 mm."""
         if np.any(point < TOOL_LO) or np.any(point > TOOL_HI):
             return False
-        return self.ik(np.asarray(point, dtype=np.float64), Q_SEED, iters=80)[1] < REACH_TOL
+        return self.ik(np.asarray(point, dtype=np.float64), self._ik.seed, iters=80)[1] < REACH_TOL
+
+    @property
+    def arm_joints(self) -> tuple[str, ...]:
+        """The arm's six joints in the model, base to flange ("j1".."j6", or an arm model's)."""
+        return self._ik.joints
+
+    def arm_start(self, state: np.ndarray) -> np.ndarray:
+        """This env's state for a start ``state`` (S₀,) recorded with the built-in arm (a goal
+        file's): the objects, jaws, time and task state as recorded, the arm re-posed at rest by
+        the IK at the recorded tool target, tool down. Without an arm model: ``state`` itself."""
+        if self.arm is None:
+            return np.asarray(state, dtype=np.float64)
+        built_in = mj.MjModel.from_xml_string(self._xml)
+        data = mj.MjData(built_in)
+        water = "water" in self.objects
+        table, cloth = unpack_state(built_in, data, state, water)  # its shape checked there
+        m, d = self.model, self.data
+        mj.mj_resetData(m, d)
+        d.time = data.time
+        for j in range(built_in.njnt):  # every joint but the arm's has the same name here
+            name = built_in.joint(j).name
+            if mj.mj_name2id(m, mj.mjtObj.mjOBJ_JOINT, name) < 0:
+                continue
+            width = {0: (7, 6), 1: (4, 3)}.get(int(built_in.jnt_type[j]), (1, 1))
+            qa, va = built_in.jnt_qposadr[j], built_in.jnt_dofadr[j]
+            qb, vb = m.joint(name).qposadr[0], m.joint(name).dofadr[0]
+            d.qpos[qb : qb + width[0]] = data.qpos[qa : qa + width[0]]
+            d.qvel[vb : vb + width[1]] = data.qvel[va : va + width[1]]
+        d.ctrl[6:8] = data.ctrl[6:8]
+        if water:
+            m.body("water").pos[:2] = built_in.body("water").pos[:2]
+        q, _ = self._ik.solve(table.tool_target.copy(), self._ik.seed, 80)
+        d.qpos[self._parts.arm_q] = q
+        d.ctrl[:6] = q
+        self._table = table
+        show_lamp(m, self._parts, table.lamp_on)
+        show_wiped(m, self._parts, table.wiped)
+        self.set_tablecloth(cloth)
+        mj.mj_forward(m, d)
+        return self.get_state()
 
     # -- positions ---------------------------------------------------------------------------
     def positions(self) -> dict[str, np.ndarray]:

@@ -13,10 +13,11 @@ from __future__ import annotations
 import mujoco as mj
 import numpy as np
 
-__all__ = ["DOWN", "Q_SEED", "DlsIK"]
+__all__ = ["ARM_JOINTS", "DOWN", "Q_SEED", "DlsIK"]
 
 DOWN = np.array([[1.0, 0.0, 0.0], [0.0, -1.0, 0.0], [0.0, 0.0, -1.0]])  # tool frame, world
 Q_SEED = np.array([0.0, -1.2, 1.8, -2.2, -1.5708, -1.5708])  # elbow up, wrist down
+ARM_JOINTS = tuple(f"j{i}" for i in range(1, 7))  # the built-in arm's joints (`scene`)
 DAMPING = 1e-4  # λ²
 
 
@@ -24,14 +25,32 @@ class DlsIK:
     """Position IK of the "tcp" site with the tool pointing down.
 
     Args:
-        model: the world's model (joints "j1".."j6", site "tcp").
+        model: the world's model (the six arm joints, site "tcp").
+        joints: the arm joints' names, base to flange (the built-in arm's "j1".."j6").
+        seed: (6,) the joint angles solves start from when no better seed is known (`start`,
+            `UR5TableEnv.reachable`): elbow up, tool down.
+        limited: keep each step inside the joints' ranges (an arm model's limited joints;
+            the built-in arm's ±2π ranges are never reached, so it leaves them free).
     """
 
-    def __init__(self, model: mj.MjModel) -> None:
+    def __init__(
+        self,
+        model: mj.MjModel,
+        joints: tuple[str, ...] = ARM_JOINTS,
+        seed: np.ndarray = Q_SEED,
+        limited: bool = False,
+    ) -> None:
         self.model = model
         self.data = mj.MjData(model)
-        self.arm_q = np.array([model.joint(f"j{i}").qposadr[0] for i in range(1, 7)])
-        self.arm_v = np.array([model.joint(f"j{i}").dofadr[0] for i in range(1, 7)])
+        self.joints = tuple(joints)
+        self.seed = np.array(seed, dtype=np.float64)
+        self.arm_q = np.array([model.joint(j).qposadr[0] for j in self.joints])
+        self.arm_v = np.array([model.joint(j).dofadr[0] for j in self.joints])
+        ids = [model.joint(j).id for j in self.joints]
+        ranges = model.jnt_range[ids]  # (6, 2)
+        free = ~(model.jnt_limited[ids].astype(bool) & limited)
+        self._lo = np.where(free, -np.inf, ranges[:, 0])
+        self._hi = np.where(free, np.inf, ranges[:, 1])
         self.site = model.site("tcp").id
         self._jp = np.zeros((3, model.nv))
         self._jr = np.zeros((3, model.nv))
@@ -60,6 +79,7 @@ class DlsIK:
             jac = np.vstack([self._jp, self._jr])[:, self.arm_v]
             e = np.concatenate([np.clip(ep, -0.1, 0.1), er])
             q = q + jac.T @ np.linalg.solve(jac @ jac.T + DAMPING * np.eye(6), e)
+            q = np.clip(q, self._lo, self._hi)  # unlimited joints: no change
         return q, err
 
     def fk(self, q: np.ndarray) -> np.ndarray:

@@ -14,6 +14,7 @@ from dataclasses import dataclass
 import mujoco as mj
 import numpy as np
 
+from vlmpc.worlds.ur5_table.kinematics import ARM_JOINTS
 from vlmpc.worlds.ur5_table.mechanics import ContactParts, contact_parts
 from vlmpc.worlds.ur5_table.scene import WATER_GRID
 
@@ -25,7 +26,7 @@ class Parts:
     """Indices of one scene's parts in its model.
 
     Attributes:
-        arm_q: (6,) qpos addresses of the arm joints j1..j6.
+        arm_q: (6,) qpos addresses of the arm joints, base to flange.
         finger_q: (2,) qpos addresses of the finger slides (left, right).
         tcp: the "tcp" site id.
         switch: qpos address of the lamp's switch slide, −1 without a lamp.
@@ -47,8 +48,11 @@ class Parts:
     contacts: ContactParts
 
 
-def find_parts(model: mj.MjModel, objects: tuple[str, ...]) -> Parts:
-    """The `Parts` of a model built for ``objects`` (`scene.build_mjcf`)."""
+def find_parts(
+    model: mj.MjModel, objects: tuple[str, ...], joints: tuple[str, ...] = ARM_JOINTS
+) -> Parts:
+    """The `Parts` of a model built for ``objects`` (`scene.build_mjcf`) whose arm joints are
+    ``joints`` (the built-in arm's, or an arm model's: `arm_model`)."""
     m = model
     cells = np.array(
         [m.geom(f"water_{i}_{j}").id for i in range(WATER_GRID) for j in range(WATER_GRID)]
@@ -57,7 +61,7 @@ def find_parts(model: mj.MjModel, objects: tuple[str, ...]) -> Parts:
         dtype=int,
     )
     return Parts(
-        arm_q=np.array([m.joint(f"j{i}").qposadr[0] for i in range(1, 7)]),
+        arm_q=np.array([m.joint(j).qposadr[0] for j in joints]),
         finger_q=np.array([m.joint(f"finger_{s}").qposadr[0] for s in ("left", "right")]),
         tcp=m.site("tcp").id,
         switch=int(m.joint("switch").qposadr[0]) if "lamp" in objects else -1,

@@ -14,7 +14,7 @@ from dataclasses import dataclass
 import mujoco as mj
 import numpy as np
 
-from vlmpc.worlds.ur5_table.kinematics import Q_SEED, DlsIK
+from vlmpc.worlds.ur5_table.kinematics import DlsIK
 from vlmpc.worlds.ur5_table.mechanics import robot_touches_object
 from vlmpc.worlds.ur5_table.parts import Parts, show_lamp, show_wiped
 from vlmpc.worlds.ur5_table.scene import FINGER_OPEN
@@ -81,7 +81,7 @@ def place(
         qa, _ = parts.free[name]
         d.qpos[qa : qa + 3] = (x, y, m.body(name).pos[2])
         d.qpos[qa + 3 : qa + 7] = _yaw_quat(float(yaw))
-    q, _ = ik.solve(np.asarray(start.tool, dtype=np.float64), Q_SEED, 80)
+    q, _ = ik.solve(np.asarray(start.tool, dtype=np.float64), ik.seed, 80)
     d.qpos[parts.arm_q] = q
     d.ctrl[:6] = q
     d.qpos[parts.finger_q] = FINGER_OPEN
