@@ -68,6 +68,8 @@ def test_every_option_from_the_file_or_a_flag_passes_the_one_validator(tmp_path:
     for key, flag, _ in options:  # text where the option takes no text: the same message
         if str in (hints.get(key), *typing.get_args(hints.get(key))):
             continue
+        if tuple[str, ...] in typing.get_args(hints.get(key)):
+            continue  # names ("a,b,c"): any text is one
         if key in ("dry_run", "no_figures"):
             continue  # a switch: it takes no text
         argv = [flag, "?"] if not key.startswith("robot.") else ["--robot", "ur", flag, "?"]
