@@ -143,10 +143,13 @@ class RunOptions:
     )
     arm_joints: tuple[str, ...] | None = field(
         default=None,
-        metadata=_opt("the arm model's 6 joints, base to flange: a,b,c,d,e,f", shown="UR names"),
+        metadata=_opt(
+            "the arm model's 6 joints, base to flange", metavar="A,B,C,D,E,F", shown="UR names"
+        ),
     )
     arm_site: str | None = field(
-        default=None, metadata=_opt("the arm model's tool (flange) site", shown="UR names")
+        default=None,
+        metadata=_opt("the arm model's tool (flange) site", metavar="NAME", shown="UR names"),
     )
     view: str | None = field(
         default=None,

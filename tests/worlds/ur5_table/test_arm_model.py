@@ -8,6 +8,7 @@ a floor, an actuator, a keyframe and a small gripper of its own that the world l
 
 from __future__ import annotations
 
+import json
 from collections.abc import Iterator
 from pathlib import Path
 
@@ -241,3 +242,20 @@ def test_the_cli_refuses_in_one_line(
         err = capsys.readouterr().err.strip()
         assert message in err and len(err.splitlines()) == 1, err
         assert not (tmp_path / "run").exists()
+
+
+def test_a_run_with_an_arm_model_replays_identically(
+    tmp_path: Path, arm_file: Path, capsys: pytest.CaptureFixture[str]
+) -> None:
+    out = tmp_path / "run"
+    joints = ",".join(f"{j}_joint" for j in JOINTS)
+    argv = ["--env", "ur5_table", "--task", "put_banana", "--vlm", "oracle", "--max-steps", "2"]
+    argv += ["--predictor", "simulator", "--samples", "4", "--horizon", "2", "--out", str(out)]
+    argv += ["--arm-model", str(arm_file), "--arm-joints", joints, "--arm-site", "attachment_site"]
+    assert main(["run", *argv]) == 0
+    record = json.loads((out / "episode.json").read_text())
+    assert record["world_request"]["arm_model"] == str(arm_file)
+    assert record["arm_model"]["sha256"] == read_arm(str(arm_file))[0].sha256
+    capsys.readouterr()
+    assert main(["replay", str(out)]) == 0
+    assert capsys.readouterr().out.startswith("identical over")
