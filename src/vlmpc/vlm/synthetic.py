@@ -67,6 +67,7 @@ class _Episode:
     seen: dict[str, Box] = field(default_factory=dict)
     remembered: dict[str, Box] = field(default_factory=dict)
     moved_px: float = float("inf")  # the effector's image motion since the last observation
+    rest: Box | None = None  # the stage entity's box when the stage began (where it lay)
 
 
 def _overlap(inner: Box, outer: Box) -> float:
@@ -225,6 +226,18 @@ class SyntheticVLM:
 
     def _planar(self, stage: Stage, seen: dict[str, Box], side: int) -> dict[str, int] | None:
         """True signs of the ground-plane axes toward the aim, or None when not seen."""
+        found = self._toward(stage, seen, side)
+        return None if found is None else found[0]
+
+    def _over(self, stage: Stage, seen: dict[str, Box], side: int) -> bool:
+        """The effector is over the stage's aim in the image (where "down_when_over" presses)."""
+        found = self._toward(stage, seen, side)
+        return found is not None and found[1]
+
+    def _toward(
+        self, stage: Stage, seen: dict[str, Box], side: int
+    ) -> tuple[dict[str, int], bool] | None:
+        """(signs of the ground-plane axes toward the aim, over the aim), or None unseen."""
         aim = self._aim(stage, seen, side)
         ee = self._effector_point(seen)
         if aim is None or ee is None:
@@ -238,10 +251,16 @@ class SyntheticVLM:
         size = 0.5 * (box.width + box.height) * scale if box is not None else 4.0
         zone = max(self.sight.min_zone_px, self.dead_zone * size)
         moved = action * np.linalg.norm(dirs, axis=0)  # (m,) pixels along each axis's motion
-        if stage.height == "down_when_over" and np.all(np.abs(moved) <= PRESS_ZONE * zone):
-            return dict.fromkeys(names, 0)  # over it: press, without fidgeting sideways
         signs = [0 if abs(m) <= zone else int(np.sign(m)) for m in moved]
-        return dict(zip(names, signs, strict=True))
+        if stage.height == "down_when_over" and self.sight.servo_descent:
+            # over within PRESS_ZONE dead zones, as below, but every axis keeps answering: the
+            # view axis holds the sinking fingertips on the aim
+            return dict(zip(names, signs, strict=True)), bool(
+                np.all(np.abs(moved) <= PRESS_ZONE * zone)
+            )
+        if stage.height == "down_when_over" and np.all(np.abs(moved) <= PRESS_ZONE * zone):
+            return dict.fromkeys(names, 0), True  # over it: press, without fidgeting sideways
+        return dict(zip(names, signs, strict=True)), not any(signs)
 
     def _advance(self, ep: _Episode, side: int) -> None:
         """Moves to the next stage once the image has shown this one done k times in a row."""
@@ -250,6 +269,8 @@ class SyntheticVLM:
         stage = self._stage(ep)
         ep.stage_steps += 1
         seen = ep.seen
+        if ep.stage_steps == 1:
+            ep.rest = seen.get(stage.entity)
         if stage.advance == "never":
             shown = False
         elif stage.advance == "steps":
@@ -260,12 +281,21 @@ class SyntheticVLM:
             shown = stage.shown(seen, side)
         elif stage.advance == "gone":
             shown = stage.entity not in seen
+        elif stage.advance == "lifted":
+            shown = self._lifted(ep, stage, side)
+        elif stage.advance == "stopped":
+            shown = self._over(stage, seen, side) and ep.moved_px < STILL_PX
         elif stage.advance == "inside":
             ee, obj = seen.get(self.sight.effector), seen.get(stage.entity)
             shown = ee is not None and obj is not None and _overlap(obj, ee) >= INSIDE_FRACTION
         else:  # reached
             planar = self._planar(stage, seen, side)
             shown = planar is not None and not any(planar.values())
+        if stage.retry_after and not shown and ep.stage_steps >= stage.retry_after:
+            # the image still shows it where it lay: the step before failed; reopen, redo it
+            ep.hits, ep.stage_steps, ep.gripped = 0, 0, False
+            ep.stage = max(ep.stage - 1, 0)
+            return
         if stage.advance == "steps":
             if not shown:
                 return
@@ -278,6 +308,13 @@ class SyntheticVLM:
             ep.stage += 1
         else:
             ep.done = True
+
+    def _lifted(self, ep: _Episode, stage: Stage, side: int) -> bool:
+        """The entity's box touches the hand's and its centre rose ``rise_px`` from its rest."""
+        ee, obj, rest = ep.seen.get(self.sight.effector), ep.seen.get(stage.entity), ep.rest
+        if ee is None or obj is None or rest is None or _overlap(obj, ee) <= 0:
+            return False
+        return rest.center[1] - obj.center[1] >= stage.rise_px * side / self.sight.reference_size
 
     def _gripper(self, ep: _Episode, stage: Stage, over: bool) -> int:
         if stage.grip == "open":
@@ -300,8 +337,10 @@ class SyntheticVLM:
         self.stats.calls += 1
         ep = self._frame(obs, task)
         stage = self._stage(ep)
-        planar = None if ep.done else self._planar(stage, ep.seen, obs.image.shape[1])
-        over = planar is not None and not any(planar.values())
+        found = None if ep.done else self._toward(stage, ep.seen, obs.image.shape[1])
+        planar, over = (None, False) if found is None else found
+        if planar is not None and stage.advance == "lifted":
+            planar = dict.fromkeys(planar, 0)  # straight up: its rise is then the hand's
         truth: dict[str, int] = {}
         for i in (*action_space.translation, *action_space.rotation):
             name = action_space.names[i]

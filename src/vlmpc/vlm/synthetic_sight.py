@@ -42,7 +42,7 @@ __all__ = [
 
 HEIGHTS = ("hold", "down", "down_when_over", "up")
 GRIPS = ("open", "closed", "close_on_contact", "open_when_over")
-ADVANCES = ("never", "reached", "inside", "gripped", "gone", "steps", "shown")
+ADVANCES = ("never", "reached", "inside", "gripped", "gone", "steps", "shown", "lifted", "stopped")
 
 # aim(perceived boxes, image side) -> the effector's aim point (x, y) in pixels, or None
 Aim = Callable[[Mapping[str, Box], int], tuple[float, float] | None]
@@ -71,8 +71,16 @@ class Stage:
             within the dead zone of the aim), "inside" (the entity's box mostly inside the
             effector's), "gripped" (the VLM has closed the hand on the entity), "gone" (the
             entity not seen), "steps" (after ``steps`` observations: "lift it"), "shown" (the
-            world's ``shown`` rule on the boxes), "never".
+            world's ``shown`` rule on the boxes), "lifted" (the entity's box overlaps the
+            effector's and its centre has risen ``rise_px`` above where it lay when the stage
+            began: it moves with the hand; the ground-plane axes answer 0 meanwhile, so the
+            hand goes straight up), "stopped" (over the aim, the effector's box has not
+            moved since the last observation: pressed against something), "never".
         steps: observations a "steps" stage lasts.
+        rise_px: rise (reference pixels) of the entity's box that shows it "lifted".
+        retry_after: > 0: once the stage has gone this many observations without the image
+            showing it done, the VLM judges the step before it failed (the grasp did not hold:
+            the object stayed on the table) and goes back to it, the hand reopened; 0: never.
         fixed: the sub-goal is a place (not tracked through the predicted frames).
         aim: a world's own aim rule (e.g. the board's "behind the block"); None uses
             ``offset``.
@@ -86,6 +94,8 @@ class Stage:
     grip: str = "open"
     advance: str = "reached"
     steps: int = 1
+    rise_px: float = 2.0
+    retry_after: int = 0
     fixed: bool = False
     aim: Aim | None = None
     shown: Shown | None = None
@@ -102,6 +112,10 @@ class Stage:
                 raise ValueError(f"Stage.{name} must be one of {allowed}, got {value!r}")
         if self.steps < 1:
             raise ValueError(f"Stage.steps must be >= 1, got {self.steps}")
+        if not self.rise_px > 0:
+            raise ValueError(f"Stage.rise_px must be > 0, got {self.rise_px}")
+        if self.retry_after < 0:
+            raise ValueError(f"Stage.retry_after must be >= 0, got {self.retry_after}")
 
 
 @dataclass(frozen=True)
@@ -151,6 +165,10 @@ class WorldSight:
             the camera's way), axis name -> -1 | 0 | +1; empty: answer 0 on every axis.
         hide: optional visibility rule: (boxes) -> the boxes a camera actually shows (for a
             world whose boxes are projections that ignore occlusion).
+        servo_descent: a "down_when_over" stage keeps answering the view axis while it goes
+            down (the camera looks along the descent, so the fingertips drift down the image
+            as they sink and only the view axis can hold them on the aim); False: once over,
+            every ground-plane axis answers 0.
     """
 
     world: str
@@ -167,6 +185,7 @@ class WorldSight:
     similar: tuple[tuple[str, ...], ...] = ()
     search: Mapping[str, int] = field(default_factory=dict)
     hide: Callable[[dict[str, Box]], dict[str, Box]] | None = field(default=None)
+    servo_descent: bool = False
 
     def __post_init__(self) -> None:
         if len(self.axes) not in (1, 2):
