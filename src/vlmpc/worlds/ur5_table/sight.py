@@ -131,7 +131,12 @@ def read(task: str, instruction: str | None) -> TaskSight:
                 ),
                 Stage("bowl", "let go", grip="open", advance="steps", steps=2, fixed=True),
                 Stage(
-                    "bowl", "rise from the bowl", height="up", grip="open", advance="never", fixed=True
+                    "bowl",
+                    "rise from the bowl",
+                    height="up",
+                    grip="open",
+                    advance="never",
+                    fixed=True,
                 ),
             ),
             multi_stage=True,
