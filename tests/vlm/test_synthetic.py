@@ -4,22 +4,16 @@ from __future__ import annotations
 
 import numpy as np
 import pytest
+from vlm_helpers import ROBODESK_SPACE
 
-from vlmpc.types import ActionSpace, Box, Observation, Privileged, Task
+from vlmpc.types import Box, Observation, Privileged, Task
 from vlmpc.vlm import make_vlm
 from vlmpc.vlm.factory import reads_boxes
 from vlmpc.vlm.synthetic import SyntheticVLM, describe_synthetic
 from vlmpc.vlm.synthetic_errors import ErrorRates
 from vlmpc.vlm.synthetic_sight import SightError, Stage, TaskSight, WorldSight, load_sight
 
-SPACE = ActionSpace(
-    names=("dx", "dy", "dz", "wrist", "grip"),
-    low=(-1.0,) * 5,
-    high=(1.0,) * 5,
-    translation=(0, 1, 2),
-    rotation=(3,),
-    gripper=4,
-)
+SPACE = ROBODESK_SPACE
 IMAGE = np.zeros((64, 64, 3), dtype=np.uint8)
 
 

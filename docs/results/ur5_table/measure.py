@@ -1,4 +1,5 @@
-"""Measurements of the ur5_table world: scripted-solver rates and per-step costs.
+"""Measurements of the ur5_table world: scripted-solver rates and per-step costs (``rates`` is
+`physics.py`'s, beside this file: one measure of the solvers for the world as it is).
 
 Run from the repository root (CPU only; `MUJOCO_GL=egl`):
 
@@ -18,35 +19,12 @@ os.environ.setdefault("MUJOCO_GL", "egl")
 
 import mujoco as mj
 import numpy as np
+from physics import rates  # the script's own folder is on sys.path
 
-from vlmpc.worlds.ur5_table.env import EPISODE_STEPS, TASKS, UR5TableEnv, tablecloth_for_trial
+from vlmpc.worlds.ur5_table.env import EPISODE_STEPS, TASKS, UR5TableEnv
 from vlmpc.worlds.ur5_table.scene import OBJECTS, TABLECLOTHS, build_mjcf
-from vlmpc.worlds.ur5_table.solvers import run_solver
 
 REPEATS = 5
-
-
-def rates(trials: int = 30) -> None:
-    """Scripted-solver success on seeds 0..trials-1 (tablecloth of trial j), render off."""
-    for task in TASKS:
-        env = UR5TableEnv(task)
-        env.render_enabled = False
-        t0 = time.perf_counter()
-        wins, steps = 0, []
-        for j in range(trials):
-            env.set_tablecloth(tablecloth_for_trial(j))
-            ok, k = run_solver(env, seed=j, max_steps=EPISODE_STEPS)
-            wins += ok
-            if ok:
-                steps.append(k)
-        dt = time.perf_counter() - t0
-        print(
-            f"{task}: {wins}/{trials} = {100 * wins / trials:.1f} % within {EPISODE_STEPS} steps; "
-            f"steps to success mean {np.mean(steps):.1f} max {max(steps)}; "
-            f"rejected starts {env.rejected_starts}; {dt:.1f} s",
-            flush=True,
-        )
-        env.close()
 
 
 def _physics_cost(objects: tuple[str, ...], timestep: float, substeps: int, towel: str) -> float:
