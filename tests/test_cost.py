@@ -38,6 +38,24 @@ def test_pixel_cost_resizes_a_larger_goal() -> None:
     np.testing.assert_allclose(pixel_cost(videos, goal).numpy(), [0.8 * np.sqrt(48)], rtol=1e-5)
 
 
+def test_pooled_pixel_cost_compares_block_means() -> None:
+    """pool 2 on a 2×2 frame: the frame's mean against the goal's, so a pattern whose mean is
+    the goal's costs nothing pooled and sqrt(3)·0.5·2 at full resolution."""
+    videos = torch.zeros(1, 1, 3, 2, 2)
+    videos[0, 0, :, 0, 0] = videos[0, 0, :, 1, 1] = 1.0  # a checkerboard of mean 0.5
+    goal = np.full((2, 2, 3), 127.5, np.float64).round().astype(np.uint8)  # ≈ 0.5 everywhere
+    np.testing.assert_allclose(pixel_cost(videos, goal, pool=2).numpy(), [0.0], atol=5e-3)
+    np.testing.assert_allclose(pixel_cost(videos, goal).numpy(), [np.sqrt(12) * 0.5], rtol=1e-2)
+    cost = HierarchicalCost(CostConfig(pixel_pool=2))
+    np.testing.assert_allclose(cost.pixel(videos, goal), [0.0], atol=5e-3)
+
+
+@pytest.mark.parametrize("pool", [0, 33, 1.5])
+def test_pixel_pool_out_of_range_is_refused(pool: object) -> None:
+    with pytest.raises(ValueError, match="pixel_pool must be an integer in"):
+        CostConfig(pixel_pool=pool)  # type: ignore[arg-type]
+
+
 def _tracks(
     centres: list[list[tuple[float, float]]], lost_e: list[bool] | None = None
 ) -> TrackResult:

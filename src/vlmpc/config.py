@@ -231,6 +231,8 @@ class CostConfig:
         guide_weight: λ of the guide prior (ours; 0 = the paper's eq. 15): C += λ·D̂, D = a
             sample's squared distance from μ_t in units of σ on the motion axes, normalised as
             the sub-costs, so that costs blind to an axis (2-D boxes: depth) cannot outvote φ_s.
+        pixel_pool: C_P (eq. 8) on the means of pool × pool pixel blocks (ours; 1 = the paper's
+            full-resolution distance); compared with `vlmpc bench ranking` on the tuning set.
     """
 
     repulsion_radius: float = 0.15
@@ -238,8 +240,15 @@ class CostConfig:
     lost_penalty: float = 0.1
     attraction_vertical_weight: float = 1.0
     guide_weight: float = 0.0
+    pixel_pool: int = 1
 
     def __post_init__(self) -> None:
+        _check(
+            isinstance(self.pixel_pool, int) and 1 <= self.pixel_pool <= 32,
+            "CostConfig.pixel_pool",
+            "an integer in [1, 32]",
+            self.pixel_pool,
+        )
         bounds = (
             ("repulsion_radius", "ρ", 1.0, " (fraction of the frame diagonal)"),
             ("repulsion_weight", "w_I", 10.0, ""),

@@ -1,7 +1,8 @@
 """The hierarchical cost (paper Sec. III-C, eqs. 8, 12, 15); lower is better everywhere.
 
 - ``pixel_cost`` (eq. 8): C_P^n = Σ_τ ||Ô^n_τ − G||_2, the L2 norm over all pixels and channels
-  of each predicted frame against the goal image, both in [0, 1].
+  of each predicted frame against the goal image, both in [0, 1]; ``CostConfig.pixel_pool`` > 1
+  compares the means of pool × pool blocks instead (ours; 1 = the paper's).
 - ``knowledge_cost`` (eq. 12), on tracked boxes (order: end effector e, sub-goal s, interference
   I_1..I_m), with distances between box centres divided by the frame diagonal:
   C_VLM^n = Σ_τ [ ||c(e) − c(s)|| + w_I·(ρ − min(min_k ||c(e) − c(I_k)||, ρ)) + p·lost_e ];
@@ -63,19 +64,29 @@ def _check_videos(videos: torch.Tensor) -> None:
         raise ValueError(f"videos must be a (N, T, 3, H, W) tensor, got {shape}")
 
 
-def pixel_cost(videos: torch.Tensor, goal_image: np.ndarray) -> torch.Tensor:
+def pixel_cost(videos: torch.Tensor, goal_image: np.ndarray, pool: int = 1) -> torch.Tensor:
     """Eq. 8: C_P^n = Σ_τ ||V[n, τ] − G||_2.
 
     Args:
         videos: V_t, (N, T, 3, H, W) float in [0, 1].
         goal_image: G, uint8 (H0, W0, 3), resized to (H, W) when the sizes differ.
+        pool: compare means of pool × pool pixels (frames and goal average-pooled first); 1 is
+            eq. 8 as written. A coarser distance is less swayed by where a blurred prediction
+            spreads the arm and more by where its mass is.
 
     Returns:
         C_P, float32 (N,) (NaN/inf where the video is not finite).
     """
     _check_videos(videos)
+    if pool < 1:
+        raise ValueError(f"pool must be an integer >= 1, got {pool}")
     g = goal_tensor(goal_image, videos.shape[-2], videos.shape[-1], videos)
-    diff = (videos.to(torch.float32) - g).flatten(2)  # (N, T, 3·H·W)
+    v = videos.to(torch.float32)
+    if pool > 1:
+        n, t = v.shape[:2]
+        v = F.avg_pool2d(v.flatten(0, 1), pool, ceil_mode=True).unflatten(0, (n, t))
+        g = F.avg_pool2d(g[None], pool, ceil_mode=True)[0]
+    diff = (v - g).flatten(2)  # (N, T, 3·H'·W')
     return diff.norm(dim=2).sum(dim=1)
 
 
@@ -190,7 +201,8 @@ class HierarchicalCost:
     def pixel(self, videos: torch.Tensor, goal_image: np.ndarray) -> np.ndarray:
         """Eq. 8, float64 (N,)."""
         with torch.no_grad():
-            return pixel_cost(videos, goal_image).cpu().numpy().astype(np.float64)
+            cost = pixel_cost(videos, goal_image, self.config.pixel_pool)
+            return cost.cpu().numpy().astype(np.float64)
 
     def knowledge(self, tracked: TrackResult) -> KnowledgeTerms:
         """Eq. 12 with its terms."""

@@ -10,6 +10,7 @@ import pytest
 
 from vlmpc.cli import main
 from vlmpc.evaluation.bench_ranking import (
+    IMAGE_DISTANCES,
     RankedState,
     rank_correlation,
     rank_states,
@@ -68,7 +69,8 @@ def test_true_futures_reproduce_the_planners_costs(
     states = rank_states(config, [1, 2])
     assert [s.step for s in states] == [1, 2]
     for s in states:
-        for term in ("pixel", "knowledge", "total"):
+        assert {"pixel_pool4", "pixel_last"} <= set(s.predicted)
+        for term in ("pixel", "knowledge", "total", *IMAGE_DISTANCES):
             np.testing.assert_allclose(s.predicted[term], s.simulated[term], equal_nan=True)
         assert s.metrics["regret_planner"] == s.metrics["regret_true_futures"]
         assert s.true_distance.shape == (8,) and np.ptp(s.true_distance) > 0

@@ -10,6 +10,10 @@ At recorded planning steps of real episodes, the same N candidates S_t are score
   scene's entities of the distance between their positions (`Privileged.positions`, metres; the
   solver's waypoints and the effector's parts left out, the effector itself kept).
 
+Besides the planner's own terms, other image distances are ranked on both futures
+(`IMAGE_DISTANCES`: eq. 8 on pooled blocks, on the last frame only), so that a better C_P can be
+chosen on the tuning set before it becomes a `CostConfig` field.
+
 Reported per planning state and on average: Spearman's rank correlation of each cost term
 (pixel C_P, knowledge C_VLM, the mix C) with the true progress, on predicted and on true futures,
 and between the predicted and the true pixel cost (the predictor's fidelity); the regret of the
@@ -29,6 +33,7 @@ import numpy as np
 import torch
 
 from vlmpc.control import run_episode
+from vlmpc.cost import pixel_cost
 from vlmpc.evaluation.compose import Episode, build_episode
 from vlmpc.evaluation.options import EpisodeConfig
 from vlmpc.planner import VLMPCPlanner
@@ -36,10 +41,42 @@ from vlmpc.tracking import localization_boxes
 from vlmpc.types import Observation, PlanResult, Task
 from vlmpc.worlds.env import Simulator
 
-__all__ = ["RankedState", "rank_correlation", "rank_states", "summarise", "task_distance"]
+__all__ = [
+    "IMAGE_DISTANCES",
+    "RankedState",
+    "rank_correlation",
+    "rank_states",
+    "summarise",
+    "task_distance",
+]
 
 # Privileged positions that are not scene entities: the solver's waypoints, the effector's parts.
 _NOT_ENTITIES = ("subgoal", "tool_target", "finger", "hand_base")
+
+
+def _last_frame(videos: torch.Tensor, goal: np.ndarray, pool: int) -> torch.Tensor:
+    return pixel_cost(videos[:, -1:], goal, pool)
+
+
+# name -> (videos (N, T, 3, H, W), goal image) -> (N,): the alternative C_P's the bench ranks.
+IMAGE_DISTANCES: dict[str, Callable[[torch.Tensor, np.ndarray], torch.Tensor]] = {
+    "pixel_pool2": lambda v, g: pixel_cost(v, g, 2),
+    "pixel_pool4": lambda v, g: pixel_cost(v, g, 4),
+    "pixel_pool8": lambda v, g: pixel_cost(v, g, 8),
+    "pixel_last": lambda v, g: _last_frame(v, g, 1),
+    "pixel_last_pool4": lambda v, g: _last_frame(v, g, 4),
+}
+
+
+def image_distances(videos: torch.Tensor | None, goal: np.ndarray | None) -> dict[str, np.ndarray]:
+    """Every `IMAGE_DISTANCES` entry on ``videos`` (none without videos or a goal image)."""
+    if videos is None or goal is None:
+        return {}
+    with torch.no_grad():
+        return {
+            name: f(videos, goal).cpu().numpy().astype(np.float64)
+            for name, f in IMAGE_DISTANCES.items()
+        }
 
 
 def rank_correlation(a: np.ndarray, b: np.ndarray) -> float:
@@ -145,6 +182,7 @@ class _Probe:
         self.queries_direction = planner.queries_direction
         self.episode, self.sim, self.goal = episode, sim, goal_positions
         self.steps, self.on_state, self.step = steps, on_state, 0
+        episode.recorder.keep = True  # the predicted videos, for the other image distances
 
     def initial_mu_sub(self) -> np.ndarray:
         return self.inner.initial_mu_sub()
@@ -188,16 +226,26 @@ class _Probe:
             obs, task, result.samples, result.mu, videos, valid, boxes, fixed, result.w_pixel, []
         )
 
-        def terms(pixel: np.ndarray, knowledge: np.ndarray, mix: np.ndarray) -> dict[str, Any]:
-            return {"pixel": pixel, "knowledge": knowledge, "total": mix}
+        def terms(
+            pixel: np.ndarray, knowledge: np.ndarray, mix: np.ndarray, v: torch.Tensor | None
+        ) -> dict[str, Any]:
+            return {
+                "pixel": pixel,
+                "knowledge": knowledge,
+                "total": mix,
+                **image_distances(v, task.goal_image),
+            }
 
+        predicted_videos = self.episode.recorder.last_videos
         return RankedState(
             task=task.name,
             instance=self.episode.config.instance,
             step=self.step,
             true_distance=np.asarray(distance),
-            predicted=terms(result.pixel_cost, result.knowledge_cost, result.total_cost),
-            simulated=terms(breakdown.pixel, breakdown.knowledge, total),
+            predicted=terms(
+                result.pixel_cost, result.knowledge_cost, result.total_cost, predicted_videos
+            ),
+            simulated=terms(breakdown.pixel, breakdown.knowledge, total, videos),
             chosen=result.chosen,
             w_pixel=result.w_pixel,
         )
