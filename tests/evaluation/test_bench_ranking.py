@@ -70,7 +70,9 @@ def test_true_futures_reproduce_the_planners_costs(
     assert [s.step for s in states] == [1, 2]
     for s in states:
         assert {"pixel_pool4", "pixel_last"} <= set(s.predicted)
-        for term in ("pixel", "knowledge", "total", *IMAGE_DISTANCES):
+        # the privileged effector probe: nearer the goal's effector is nearer the goal state
+        assert s.metrics["rho_goal_effector_simulated"] > 0.5
+        for term in ("pixel", "knowledge", "total", "goal_effector", *IMAGE_DISTANCES):
             np.testing.assert_allclose(s.predicted[term], s.simulated[term], equal_nan=True)
         assert s.metrics["regret_planner"] == s.metrics["regret_true_futures"]
         assert s.true_distance.shape == (8,) and np.ptp(s.true_distance) > 0

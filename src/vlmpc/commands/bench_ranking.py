@@ -14,7 +14,6 @@ instances start at 10 (the report set; 0–9 tune). Examples::
 from __future__ import annotations
 
 import argparse
-import json
 from pathlib import Path
 
 HELP = "do the cost terms rank candidates as their true futures and the task do?"
@@ -52,6 +51,7 @@ def run(args: argparse.Namespace) -> int:
     from rich.console import Console
     from rich.table import Table
 
+    from vlmpc.atomic import write_json_atomic
     from vlmpc.commands.options import collect_options
     from vlmpc.evaluation.bench_ranking import RankedState, rank_states, summarise
     from vlmpc.evaluation.options import EpisodeConfig
@@ -89,26 +89,29 @@ def run(args: argparse.Namespace) -> int:
             f"{s.task} instance {s.instance} step {s.step}: {len(s.true_distance)} ranked"
         )
 
+    def save() -> None:  # after every state, so an interrupted bench keeps what it ranked
+        if not args.json:
+            return
+        record = {
+            "config": {k: str(v) for k, v in fields.items()},
+            "tasks": tasks,
+            "instances": [args.first_instance, args.first_instance + args.instances - 1],
+            "steps": steps,
+            "mean": summarise(states),
+            "states": [
+                {"task": s.task, "instance": s.instance, "step": s.step, **s.metrics}
+                for s in states
+            ],
+        }
+        write_json_atomic(Path(args.json), record, indent=2)
+
     for task in tasks:
         for j in range(args.first_instance, args.first_instance + args.instances):
             config = EpisodeConfig(**{**fields, "task": task, "instance": j})
             for s in rank_states(config, steps):
                 states.append(s)
                 row(s)
+                save()
     console.print(table)
-    mean = summarise(states)
-    console.print({k: round(v, 3) for k, v in mean.items()})
-    if args.json:
-        record = {
-            "config": {k: str(v) for k, v in fields.items()},
-            "tasks": tasks,
-            "instances": [args.first_instance, args.first_instance + args.instances - 1],
-            "steps": steps,
-            "mean": mean,
-            "states": [
-                {"task": s.task, "instance": s.instance, "step": s.step, **s.metrics}
-                for s in states
-            ],
-        }
-        Path(args.json).write_text(json.dumps(record, indent=2), encoding="utf-8")
+    console.print({k: round(v, 3) for k, v in summarise(states).items()})
     return 0

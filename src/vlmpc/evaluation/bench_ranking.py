@@ -14,6 +14,12 @@ Besides the planner's own terms, other image distances are ranked on both future
 (`IMAGE_DISTANCES`: eq. 8 on pooled blocks, on the last frame only), so that a better C_P can be
 chosen on the tuning set before it becomes a `CostConfig` field.
 
+A privileged probe of an object-level cost (grading aid, never a planner input): "goal_effector",
+the end effector's box as the planner's tracker follows it from O_t through each future, against
+the effector's true box in the goal state's frame (Σ_τ of the centres' distance over the frame
+diagonal; both boxes from the world's segmentation). It says whether a goal-image term on the
+effector's box would rank candidates better than the pixel distance before a VLM is asked for it.
+
 Reported per planning state and on average: Spearman's rank correlation of each cost term
 (pixel C_P, knowledge C_VLM, the mix C) with the true progress, on predicted and on true futures,
 and between the predicted and the true pixel cost (the predictor's fidelity); the regret of the
@@ -38,7 +44,7 @@ from vlmpc.evaluation.compose import Episode, build_episode
 from vlmpc.evaluation.options import EpisodeConfig
 from vlmpc.planner import VLMPCPlanner
 from vlmpc.tracking import localization_boxes
-from vlmpc.types import Observation, PlanResult, Task
+from vlmpc.types import Box, Observation, PlanResult, Task
 from vlmpc.worlds.env import Simulator
 
 __all__ = [
@@ -50,6 +56,7 @@ __all__ = [
     "task_distance",
 ]
 
+EFFECTOR = "end_effector"  # the segmentation boxes' name of the effector in every world
 # Privileged positions that are not scene entities: the solver's waypoints, the effector's parts.
 _NOT_ENTITIES = ("subgoal", "tool_target", "finger", "hand_base")
 
@@ -182,6 +189,7 @@ class _Probe:
         self.queries_direction = planner.queries_direction
         self.episode, self.sim, self.goal = episode, sim, goal_positions
         self.steps, self.on_state, self.step = steps, on_state, 0
+        self.goal_effector: Box | None = None  # the effector's box in the goal frame
         episode.recorder.keep = True  # the predicted videos, for the other image distances
 
     def initial_mu_sub(self) -> np.ndarray:
@@ -201,6 +209,18 @@ class _Probe:
         if self.step in self.steps:
             self.on_state(self._rank(obs, task, result))
         return result, next_mu_sub
+
+    def _goal_effector(
+        self, obs: Observation, effector: Box, videos: torch.Tensor, result: PlanResult
+    ) -> np.ndarray:
+        """The privileged probe (module docstring): (N,), lower = nearer the goal's effector."""
+        assert self.goal_effector is not None
+        tracked = self.inner.tracker.track(obs.image, [effector], videos, result.samples)
+        h0, w0 = obs.image.shape[:2]
+        h, w = tracked.frame_size
+        g = self.goal_effector
+        goal = Box(g.x1 * w / w0, g.y1 * h / h0, g.x2 * w / w0, g.y2 * h / h0)
+        return _centre_gap(np.asarray(tracked.boxes)[:, :, 0], goal, tracked.frame_size)
 
     def _rank(self, obs: Observation, task: Task, result: PlanResult) -> RankedState:
         env = self.episode.env
@@ -226,6 +246,8 @@ class _Probe:
             obs, task, result.samples, result.mu, videos, valid, boxes, fixed, result.w_pixel, []
         )
 
+        extra: dict[str, dict[str, np.ndarray]] = {"predicted": {}, "simulated": {}}
+
         def terms(
             pixel: np.ndarray, knowledge: np.ndarray, mix: np.ndarray, v: torch.Tensor | None
         ) -> dict[str, Any]:
@@ -237,18 +259,36 @@ class _Probe:
             }
 
         predicted_videos = self.episode.recorder.last_videos
+        effector = obs.privileged.boxes.get(EFFECTOR)
+        if isinstance(effector, Box) and self.goal_effector is not None:
+            for source, v in (("predicted", predicted_videos), ("simulated", videos)):
+                if v is not None:
+                    extra[source]["goal_effector"] = self._goal_effector(obs, effector, v, result)
         return RankedState(
             task=task.name,
             instance=self.episode.config.instance,
             step=self.step,
             true_distance=np.asarray(distance),
-            predicted=terms(
-                result.pixel_cost, result.knowledge_cost, result.total_cost, predicted_videos
-            ),
-            simulated=terms(breakdown.pixel, breakdown.knowledge, total, videos),
+            predicted={
+                **terms(
+                    result.pixel_cost, result.knowledge_cost, result.total_cost, predicted_videos
+                ),
+                **extra["predicted"],
+            },
+            simulated={
+                **terms(breakdown.pixel, breakdown.knowledge, total, videos),
+                **extra["simulated"],
+            },
             chosen=result.chosen,
             w_pixel=result.w_pixel,
         )
+
+
+def _centre_gap(boxes: np.ndarray, goal: Box, frame_size: tuple[int, int]) -> np.ndarray:
+    """Σ_τ ‖c(box_τ) − c(goal)‖ / diagonal for boxes (N, T, 4) -> (N,)."""
+    centres = (boxes[..., :2] + boxes[..., 2:]) / 2.0
+    diag = float(np.hypot(*frame_size))
+    return np.linalg.norm(centres - np.asarray(goal.center), axis=-1).sum(axis=1) / diag
 
 
 def rank_states(
@@ -269,7 +309,8 @@ def rank_states(
             raise ValueError(f"bench ranking needs goal states; the {world.name} stores none")
         sim = world.copy(episode.env)
         sim.reset(state=episode.goal_state)
-        goal_positions = dict(sim.observe().privileged["positions"])
+        goal_view = sim.observe()
+        goal_positions = dict(goal_view.privileged["positions"])
         out: list[RankedState] = []
 
         def keep(state: RankedState) -> None:
@@ -278,6 +319,8 @@ def rank_states(
                 on_state(state)
 
         probe = _Probe(episode, sim, goal_positions, set(steps), keep)
+        goal_effector = goal_view.privileged.boxes.get(EFFECTOR)
+        probe.goal_effector = goal_effector if isinstance(goal_effector, Box) else None
         run_episode(
             episode.env,
             probe,
