@@ -309,8 +309,7 @@ def rank_states(
             raise ValueError(f"bench ranking needs goal states; the {world.name} stores none")
         sim = world.copy(episode.env)
         sim.reset(state=episode.goal_state)
-        goal_view = sim.observe()
-        goal_positions = dict(goal_view.privileged["positions"])
+        goal_positions = dict(sim.observe().privileged["positions"])
         out: list[RankedState] = []
 
         def keep(state: RankedState) -> None:
@@ -319,7 +318,9 @@ def rank_states(
                 on_state(state)
 
         probe = _Probe(episode, sim, goal_positions, set(steps), keep)
-        goal_effector = goal_view.privileged.boxes.get(EFFECTOR)
+        # the episode's own env renders the boxes its VLM sees (a copy may not); run_episode
+        # resets it to the start state next
+        goal_effector = episode.env.reset(state=episode.goal_state).privileged.boxes.get(EFFECTOR)
         probe.goal_effector = goal_effector if isinstance(goal_effector, Box) else None
         run_episode(
             episode.env,
