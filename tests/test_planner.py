@@ -8,10 +8,10 @@ import numpy as np
 import pytest
 import torch
 
-from vlmpc.config import PlannerConfig, SamplingConfig
+from vlmpc.config import CostConfig, PlannerConfig, SamplingConfig
 from vlmpc.control import run_episode
 from vlmpc.planner import AllSamplesInvalidError, MPPIPlanner, VLMPCPlanner, build_planner
-from vlmpc.types import Box, Observation, Task
+from vlmpc.types import GOAL_STEP, Box, Observation, Task
 from vlmpc.vlm.base import Localization
 from vlmpc.worlds.toy.env import ToyOracleVLM, ToyPointEnv, ToyPredictor
 
@@ -353,3 +353,49 @@ def test_guide_prior_adds_the_normalised_distance_from_mu_t() -> None:
         norm = lambda c: (c - c.min()) / (c.max() - c.min())  # noqa: E731
         np.testing.assert_allclose(res.total_cost, base.total_cost + weight * norm(dist))
     assert res.chosen == int(np.argmin(dist)) != base.chosen
+
+
+def _goal_task(env: ToyPointEnv, obs: Observation) -> Task:
+    """The toy task with a goal view: the effector's box in G is the goal square's."""
+    task = env.goal_task()
+    goal_box = obs.privileged["boxes"]["goal"]
+    view = Observation(
+        task.goal_image,
+        step=GOAL_STEP,
+        privileged={"boxes": {"end_effector": goal_box, "goal": goal_box}},
+    )
+    return replace(task, goal_view=view)
+
+
+def test_goal_box_term_adds_kappa_times_the_normalised_box_distance_to_g() -> None:
+    env = ToyPointEnv(with_obstacle=True)
+    obs = env.reset(seed=0)
+    vlm = ToyOracleVLM(w_pixel=1.0)  # φ_D: pixel cost only, yet φ_C is asked for C_G
+    cfg = PlannerConfig(method="vlmpc", sampling=SAMPLING, cost=CostConfig(goal_box_weight=2.0))
+    planner = build_planner(cfg, vlm, ToyPredictor(env), env.action_space)
+    task = _goal_task(env, obs)
+    res, _ = _plan(planner, obs, task)
+    assert vlm.calls["localize"] == 2  # O_t and G
+    assert res.goal_localization is not None and res.w_pixel == 1.0
+    goal_c = np.asarray(task.goal_view.privileged["boxes"]["goal"].center)  # type: ignore[union-attr]
+    centres = (res.tracked_boxes[:, :, :2, :2] + res.tracked_boxes[:, :, :2, 2:]) / 2
+    diag = np.hypot(*obs.image.shape[:2])
+    # the effector's gap and the sub-goal's (the same entity "goal" in O_t and G)
+    expected = np.linalg.norm(centres - goal_c, axis=-1).sum(axis=(1, 2)) / diag
+    np.testing.assert_allclose(res.cost_terms["goal_box"], expected, rtol=1e-6)
+    norm = lambda c: (c - c.min()) / (c.max() - c.min())  # noqa: E731
+    np.testing.assert_allclose(
+        res.total_cost, norm(res.pixel_cost) + 2.0 * norm(res.cost_terms["goal_box"])
+    )
+
+
+@pytest.mark.parametrize("method", ["vlmpc-pd", "vlmpc-vs"])
+def test_pd_and_vs_keep_their_one_cost_without_the_goal_box_term(method: str) -> None:
+    env = ToyPointEnv(with_obstacle=True)
+    obs = env.reset(seed=0)
+    vlm = ToyOracleVLM(w_pixel=1.0)
+    cfg = PlannerConfig(method=method, sampling=SAMPLING, cost=CostConfig(goal_box_weight=2.0))  # type: ignore[arg-type]
+    planner = build_planner(cfg, vlm, ToyPredictor(env), env.action_space)
+    res, _ = _plan(planner, obs, _goal_task(env, obs))
+    assert res.goal_localization is None and "goal_box" not in res.cost_terms
+    assert vlm.calls["localize"] == (0 if method == "vlmpc-pd" else 1)

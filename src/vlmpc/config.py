@@ -231,6 +231,11 @@ class CostConfig:
         guide_weight: λ of the guide prior (ours; 0 = the paper's eq. 15): C += λ·D̂, D = a
             sample's squared distance from μ_t in units of σ on the motion axes, normalised as
             the sub-costs, so that costs blind to an axis (2-D boxes: depth) cannot outvote φ_s.
+        goal_box_weight: κ of the goal-box term (ours; 0 = the paper's cost): C += κ·Ĉ_G with
+            C_G = Σ_τ ||c(e_τ) − c(e_G)|| (+ the same for the sub-goal entity when φ_C finds it
+            in both), the tracked boxes of the predicted frames against φ_C's boxes on the goal
+            image, normalised as the sub-costs. It asks φ_C on O_t and on G even where w_D = 1:
+            the pixel distance to G cannot tell a blurred arm's place, the boxes can.
         pixel_pool: C_P (eq. 8) on the means of pool × pool pixel blocks (ours; 1 = the paper's
             full-resolution distance); compared with `vlmpc bench ranking` on the tuning set.
     """
@@ -241,6 +246,7 @@ class CostConfig:
     attraction_vertical_weight: float = 1.0
     guide_weight: float = 0.0
     pixel_pool: int = 1
+    goal_box_weight: float = 0.0
 
     def __post_init__(self) -> None:
         _check(
@@ -255,6 +261,7 @@ class CostConfig:
             ("lost_penalty", "", 10.0, ""),
             ("attraction_vertical_weight", "", 1.0, ""),
             ("guide_weight", "λ", 10.0, ""),
+            ("goal_box_weight", "κ", 10.0, ""),
         )
         for name, symbol, high, unit in bounds:
             value = getattr(self, name)

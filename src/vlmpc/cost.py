@@ -16,6 +16,10 @@
 - ``mix_costs`` (eq. 15): C = w_D·Ĉ_P + (1 − w_D)·Ĉ_VLM, where Ĉ is min-max normalised over the
   valid samples into [0, 1], so that the two sub-costs have the same scale and w_D = 0.5 means
   an even mix. Invalid samples (non-finite prediction or cost) get C = inf and are never chosen.
+- the goal-box term (ours, off by default): C += κ·Ĉ_G, C_G = Σ_τ ||c(e_τ) − c(e_G)|| over the
+  frame diagonal, e_G the effector's box φ_C finds in the goal image, plus the same for the
+  sub-goal entity when φ_C names the same entity in both (``goal_box_cost``,
+  ``CostConfig.goal_box_weight``).
 - the guide prior (ours, off by default): C += λ·D̂, D = a sample's squared distance from μ_t in
   units of σ (``CostConfig.guide_weight``), so that cost differences an axis cannot produce
   (depth, for 2-D boxes) do not outvote φ_s's direction on it.
@@ -30,12 +34,13 @@ import torch
 import torch.nn.functional as F
 
 from vlmpc.config import CostConfig
-from vlmpc.types import TrackResult, check_image
+from vlmpc.types import Box, TrackResult, check_image
 
 __all__ = [
     "CostBreakdown",
     "HierarchicalCost",
     "KnowledgeTerms",
+    "goal_box_cost",
     "goal_tensor",
     "knowledge_cost",
     "minmax_normalise",
@@ -141,6 +146,36 @@ def knowledge_cost(tracked: TrackResult, config: CostConfig) -> KnowledgeTerms:
     return KnowledgeTerms(attraction, repulsion, lost)
 
 
+def goal_box_cost(
+    tracked: TrackResult, goal_boxes: tuple[Box | None, Box | None], goal_size: tuple[int, int]
+) -> np.ndarray | None:
+    """C_G: the tracked effector (and sub-goal) boxes against their boxes in the goal image.
+
+    Args:
+        tracked: boxes (N, T, K >= 2, 4) in the order e, s, I...
+        goal_boxes: (e_G, s_G) in pixels of the goal image; s_G only when φ_C's sub-goal is
+            the same entity in both images, else None.
+        goal_size: (H, W) of the goal image.
+
+    Returns:
+        C_G, float64 (N,), Σ_τ of centre distances over the frame diagonal; None without e_G.
+    """
+    effector, subgoal = goal_boxes
+    if effector is None:
+        return None
+    boxes = np.asarray(tracked.boxes, dtype=np.float64)
+    h, w = tracked.frame_size
+    scale = np.array([w / goal_size[1], h / goal_size[0]])
+    diag = float(np.hypot(h, w))
+    centres = (boxes[..., :2] + boxes[..., 2:]) / 2.0  # (N, T, K, 2)
+    total = np.zeros(boxes.shape[0])
+    for k, goal in ((0, effector), (1, subgoal)):
+        if goal is not None:
+            gap = centres[:, :, k] - np.asarray(goal.center) * scale
+            total += np.linalg.norm(gap, axis=-1).sum(axis=1) / diag
+    return total
+
+
 def minmax_normalise(cost: np.ndarray, valid: np.ndarray) -> np.ndarray:
     """Maps the valid entries of (N,) into [0, 1] (all 0 when they are equal); others NaN."""
     out = np.full(cost.shape, np.nan)
@@ -178,7 +213,7 @@ class CostBreakdown:
         pixel: C_P (eq. 8). knowledge: C_VLM (eq. 12). attraction / repulsion / lost: the
         terms of C_VLM. total: C (eq. 15, plus λ·D̂ with the guide prior), inf for invalid
         samples. valid: (N,) bool. w_pixel: w_D used. guide: D, the samples' distance from μ_t
-        (None when λ = 0).
+        (None when λ = 0). goal_box: C_G (None when κ = 0 or not computed).
     """
 
     pixel: np.ndarray
@@ -190,6 +225,7 @@ class CostBreakdown:
     valid: np.ndarray
     w_pixel: float
     guide: np.ndarray | None = None
+    goal_box: np.ndarray | None = None
 
 
 class HierarchicalCost:
@@ -215,10 +251,12 @@ class HierarchicalCost:
         w_pixel: float,
         valid: np.ndarray,
         guide: np.ndarray | None = None,
+        goal_box: np.ndarray | None = None,
     ) -> CostBreakdown:
         """Eq. 15. ``valid`` (N,) marks finite predictions; samples whose used sub-costs are not
         finite are invalidated too. ``guide`` (N,): D for the guide prior, added as λ·D̂ when
-        λ > 0 and a sub-cost is used. Returns the breakdown (NaN for terms not computed)."""
+        λ > 0 and a sub-cost is used; ``goal_box`` (N,): C_G, added as κ·Ĉ_G when κ > 0.
+        Returns the breakdown (NaN for terms not computed)."""
         n = valid.shape[0]
         nan = np.full(n, np.nan)
         valid = valid.copy()
@@ -226,7 +264,12 @@ class HierarchicalCost:
         for cost, weight in ((pixel, w_pixel), (knowledge, 1.0 - w_pixel)):
             if cost is not None and weight > 0:
                 valid &= np.isfinite(cost)
+        kappa = self.config.goal_box_weight
+        if goal_box is not None and kappa > 0:
+            valid &= np.isfinite(goal_box)
         total = mix_costs(pixel, knowledge, w_pixel, valid)
+        if goal_box is not None and kappa > 0:
+            total = np.where(valid, total + kappa * minmax_normalise(goal_box, valid), np.inf)
         weight, kept = self.config.guide_weight, None
         if guide is not None and weight > 0 and (pixel is not None or knowledge is not None):
             total = np.where(valid, total + weight * minmax_normalise(guide, valid), np.inf)
@@ -241,4 +284,5 @@ class HierarchicalCost:
             valid=valid,
             w_pixel=w_pixel,
             guide=kept,
+            goal_box=goal_box if kappa > 0 else None,
         )

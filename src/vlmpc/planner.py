@@ -15,12 +15,15 @@ Ablations (``PlannerConfig.method``), each changing exactly one thing:
 - "vlm-direction": not an ablation but the baseline the planner must beat: the composition root
   gives it N = 1, σ = 0, w_sub = 0 and w_VLM = 1, so it executes μ_VLM, the VLM's direction alone.
 
-With ``PlannerConfig.place_pixel_weight`` set, w_D is capped at that value while φ_C's sub-goal
-is a fixed place (an intermediate waypoint the goal image does not show); with
+With ``CostConfig.goal_box_weight`` κ > 0 and a goal image, φ_C is asked on O_t at every step
+(also where w_D = 1) and on the goal image, and C += κ·Ĉ_G (the tracked effector and sub-goal
+boxes against theirs in G; `vlmpc.cost`); not in PD and VS, which keep their one cost. With
+``PlannerConfig.place_pixel_weight`` set, w_D is capped at that value while φ_C's sub-goal is a
+fixed place (an intermediate waypoint the goal image does not show); with
 ``PlannerConfig.pixel_weight_cap`` at every step (so φ_C is asked and C_VLM kept even where φ_D
-answers w_D = 1). A sub-cost is computed
-only when its weight is positive. Fallbacks: no goal image → w_D = 0; no
-end-effector or sub-goal box while w_D < 1 → w_D = 1 if a goal image exists; with no usable cost
+answers w_D = 1). A sub-cost is computed only when its weight is positive. Fallbacks: no goal
+image → w_D = 0; no end-effector or sub-goal box while w_D < 1 → w_D = 1 if a goal image
+exists; with no usable cost
 at all the sample nearest μ_t is executed. Each is recorded in ``PlanResult.notes``.
 
 Faults: a sample whose predicted video or used cost is not finite is discarded (inf cost, logged,
@@ -39,7 +42,13 @@ import numpy as np
 import torch
 
 from vlmpc.config import PlannerConfig
-from vlmpc.cost import CostBreakdown, HierarchicalCost, KnowledgeTerms, squared_pixel_cost
+from vlmpc.cost import (
+    CostBreakdown,
+    HierarchicalCost,
+    KnowledgeTerms,
+    goal_box_cost,
+    squared_pixel_cost,
+)
 from vlmpc.planner_parts import AllSamplesInvalidError, Clock, report_invalid, rollout
 from vlmpc.prediction.predictor import Predictor
 from vlmpc.sampling import GaussianSampler, mean_pool_remaining
@@ -58,6 +67,7 @@ from vlmpc.types import (
     Observation,
     PlanResult,
     Task,
+    goal_observation,
 )
 from vlmpc.vlm.base import VLM
 
@@ -67,6 +77,7 @@ __all__ = [
     "Planner",
     "VLMPCPlanner",
     "build_planner",
+    "goal_box_pair",
 ]
 
 
@@ -99,6 +110,18 @@ class Planner(Protocol):
             the PlanResult and the next carried state.
         """
         ...
+
+
+def goal_box_pair(loc: Localization, goal: Localization) -> tuple[Box | None, Box | None]:
+    """(e_G, s_G) of the goal-box term from φ_C's replies on O_t and on G: s_G only when both
+    name the same entity (a fixed place is none the goal image shows)."""
+    same = (
+        not loc.subgoal_fixed
+        and not goal.subgoal_fixed
+        and loc.subgoal is not None
+        and goal.subgoal_name == loc.subgoal_name
+    )
+    return goal.end_effector, goal.subgoal if same else None
 
 
 class VLMPCPlanner:
@@ -163,6 +186,18 @@ class VLMPCPlanner:
             return cap, reply
         return float(reply.w_pixel), reply
 
+    def _goal_boxes(
+        self, task: Task, loc: Localization, fallbacks: list[str]
+    ) -> tuple[Localization, tuple[Box | None, Box | None]]:
+        """φ_C on the goal image: e_G, and s_G when it names O_t's sub-goal entity (a fixed
+        place is no entity the goal image shows)."""
+        goal_obs = goal_observation(task)
+        assert goal_obs is not None
+        reply = self.vlm.localize(goal_obs, task)
+        if reply.fallback:
+            fallbacks.append(f"localize goal: {reply.fallback}")
+        return reply, goal_box_pair(loc, reply)
+
     def score(
         self,
         obs: Observation,
@@ -176,11 +211,13 @@ class VLMPCPlanner:
         w_pixel: float,
         notes: list[str],
         clock: Clock | None = None,
+        goal_boxes: tuple[Box | None, Box | None] | None = None,
     ) -> tuple[CostBreakdown, np.ndarray, TrackResult | None, float]:
         """Scores the N candidates S_t (N, T, A) by their videos V_t (N, T, 3, H, W): tracks
         φ_C's ``boxes`` through them (eq. 11) and mixes C_P (eq. 8) and C_VLM (eq. 12) into C
-        (eq. 15). Returns the breakdown, C (N,), the tracks and the w_D used (1 when only the
-        pixel cost exists). `vlmpc bench ranking` scores the same candidates with other videos.
+        (eq. 15); with ``goal_boxes`` (e_G, s_G on the goal image) adds κ·Ĉ_G. Returns the
+        breakdown, C (N,), the tracks and the w_D used (1 when only the pixel cost exists).
+        `vlmpc bench ranking` scores the same candidates with other videos.
         """
         clock = clock if clock is not None else Clock()
         clock.start()
@@ -208,7 +245,12 @@ class VLMPCPlanner:
             guide = None
             if self.cost.config.guide_weight > 0:
                 guide = self.sampler.distance_from_mean(samples, mu)
-            breakdown = self.cost.combine(pixel, terms, w_pixel, valid, guide)
+            goal_box = None
+            if tracked is not None and goal_boxes is not None and goal is not None:
+                goal_box = goal_box_cost(tracked, goal_boxes, goal.shape[:2])
+                if goal_box is None:
+                    notes.append("no effector box on the goal image: no goal-box term")
+            breakdown = self.cost.combine(pixel, terms, w_pixel, valid, guide, goal_box)
             total = breakdown.total
         clock.stop("cost")
         return breakdown, total, tracked, w_pixel
@@ -246,7 +288,12 @@ class VLMPCPlanner:
         names: tuple[str, ...] = ()
         subgoal_fixed = False
         loc: Localization | None = None
-        if w_pixel < 1.0:
+        goal_term = (  # PD and VS keep one cost each, as in the paper
+            self.cost.config.goal_box_weight > 0
+            and task.goal_image is not None
+            and self.config.method in ("vlmpc", "vlmpc-rs")
+        )
+        if w_pixel < 1.0 or goal_term:
             loc = self.vlm.localize(obs, task)
             if loc.fallback:
                 fallbacks.append(f"localize: {loc.fallback}")
@@ -254,7 +301,7 @@ class VLMPCPlanner:
                 boxes, names = localization_boxes(loc)
                 subgoal_fixed = loc.subgoal_fixed
                 cap = self.config.place_pixel_weight
-                if subgoal_fixed and cap is not None and w_pixel > cap:
+                if subgoal_fixed and cap is not None and cap < w_pixel < 1.0:
                     w_pixel = cap
                     notes.append(f"sub-goal is a place: w_D capped at {cap}")
             except ValueError as err:
@@ -263,6 +310,9 @@ class VLMPCPlanner:
                     notes.append(f"{err}: w_D = 1 (pixel cost only)")
                 else:
                     notes.append(f"{err}: no usable cost")
+        goal_loc, goal_boxes = None, None
+        if goal_term and boxes is not None and loc is not None:
+            goal_loc, goal_boxes = self._goal_boxes(task, loc, fallbacks)
         clock.stop("vlm")
 
         # μ_t = w_VLM·μ_VLM + w_sub·μ_sub (eq. 3); S_t ~ N(μ_t, diag σ²).
@@ -280,7 +330,18 @@ class VLMPCPlanner:
         # Track e, s, I through every predicted video (eq. 11); C_P (eq. 8), C_VLM (eq. 12),
         # C = w_D·Ĉ_P + (1 − w_D)·Ĉ_VLM (eq. 15).
         scored = self.score(
-            obs, task, samples, mu, videos, valid, boxes, subgoal_fixed, w_pixel, notes, clock
+            obs,
+            task,
+            samples,
+            mu,
+            videos,
+            valid,
+            boxes,
+            subgoal_fixed,
+            w_pixel,
+            notes,
+            clock,
+            goal_boxes,
         )
         breakdown, total, tracked, w_pixel = scored
         report_invalid(breakdown.valid, notes)
@@ -306,6 +367,7 @@ class VLMPCPlanner:
             notes=notes + [f"VLM fallback {f}" for f in fallbacks],
             done=bool(proposal.done),
             localization=loc,
+            goal_localization=goal_loc,
             direction=proposal,
             weight=weight,
             cost_terms={
@@ -313,6 +375,7 @@ class VLMPCPlanner:
                 "repulsion": breakdown.repulsion,
                 "lost": breakdown.lost,
                 **({"guide": breakdown.guide} if breakdown.guide is not None else {}),
+                **({"goal_box": breakdown.goal_box} if breakdown.goal_box is not None else {}),
                 **({"track_confidence": tracked.confidence} if tracked is not None else {}),
             },
             fallbacks=fallbacks,

@@ -13,6 +13,7 @@ from typing import Any
 import numpy as np
 
 __all__ = [
+    "GOAL_STEP",
     "ActionSpace",
     "Box",
     "CostWeight",
@@ -24,6 +25,7 @@ __all__ = [
     "Task",
     "TrackResult",
     "check_image",
+    "goal_observation",
 ]
 
 
@@ -162,11 +164,15 @@ class Task:
         name: task identifier within its world, e.g. "open_drawer".
         instruction: language instruction L, or None.
         goal_image: goal image G, uint8 (H, W, 3), or None.
+        goal_view: G as an observation (step ``GOAL_STEP``) for a VLM asked φ_C on the goal
+            image, with the simulator's knowledge of the goal state where one exists (its
+            segmentation boxes, for the synthetic VLM); None: G alone (see ``goal_observation``).
     """
 
     name: str
     instruction: str | None = None
     goal_image: np.ndarray | None = None
+    goal_view: Observation | None = field(default=None, compare=False, repr=False)
 
     def __post_init__(self) -> None:
         if self.instruction is None and self.goal_image is None:
@@ -261,6 +267,20 @@ class Observation:
         check_image(self.image, "Observation.image")
         if not isinstance(self.privileged, Privileged):
             self.privileged = Privileged.from_mapping(self.privileged)
+
+
+# Observation.step of the goal image shown to a VLM: not a frame of the episode's stream.
+GOAL_STEP = -1
+
+
+def goal_observation(task: Task) -> Observation | None:
+    """The goal image as an observation (``task.goal_view``, else G with no privileged
+    knowledge); None without a goal image."""
+    if task.goal_image is None:
+        return None
+    if task.goal_view is not None:
+        return task.goal_view
+    return Observation(image=task.goal_image, step=GOAL_STEP)
 
 
 def check_image(image: Any, name: str = "image") -> np.ndarray:
@@ -383,6 +403,8 @@ class PlanResult:
             was not asked.
         direction: the φ_s reply of this step, or None when φ_s was not asked.
         weight: the φ_D reply of this step, or None when φ_D was not asked.
+        goal_localization: φ_C's reply on the goal image (boxes in pixels of G), asked for the
+            goal-box term (``CostConfig.goal_box_weight`` > 0), else None.
     """
 
     action: np.ndarray
@@ -404,5 +426,6 @@ class PlanResult:
     cost_terms: dict[str, np.ndarray] = field(default_factory=dict)
     fallbacks: list[str] = field(default_factory=list)
     localization: Localization | None = None
+    goal_localization: Localization | None = None
     direction: DirectionProposal | None = None
     weight: CostWeight | None = None

@@ -6,8 +6,9 @@ import numpy as np
 import pytest
 from vlm_helpers import ROBODESK_SPACE
 
-from vlmpc.types import Box, Observation, Privileged, Task
+from vlmpc.types import GOAL_STEP, Box, Observation, Privileged, Task
 from vlmpc.vlm import make_vlm
+from vlmpc.vlm.base import Localization
 from vlmpc.vlm.factory import reads_boxes
 from vlmpc.vlm.synthetic import SyntheticVLM, describe_synthetic
 from vlmpc.vlm.synthetic_errors import ErrorRates
@@ -237,3 +238,34 @@ def test_a_sub_goal_out_of_sight_is_searched_for_the_worlds_way() -> None:
     assert reply.signs == {"dx": 0, "dy": -1, "dz": 1, "wrist": 0}
     seen = {"end_effector": _box(32, 32), "cup": _box(50, 32)}
     assert vlm.propose_direction(_obs(2, seen), PRESS, SPACE).signs["dz"] == 0  # found: no search
+
+
+def test_phi_c_on_the_goal_image_answers_from_it_and_leaves_the_episode_alone() -> None:
+    """The goal view (step GOAL_STEP) is perceived on its own: its boxes, the current stage's
+    entity, the same reply at every step, and the episode's answers as if it were never asked."""
+    boxes = {"end_effector": _box(20, 20), "cup": _box(40, 40), "cup2": _box(20, 50)}
+    goal = Observation(
+        image=np.full((64, 64, 3), 9, np.uint8),
+        step=GOAL_STEP,
+        privileged=Privileged(boxes={"end_effector": _box(40, 36), "cup": _box(40, 40)}),
+    )
+
+    def answers(ask_goal: bool) -> tuple[list[object], list[Localization]]:
+        vlm = SyntheticVLM("flat", "gpt4o", seed=3, sight=SIGHT)
+        out: list[object] = []
+        goals: list[Localization] = []
+        for step in range(1, 20):
+            out += [vlm.propose_direction(_obs(step, boxes), PRESS, SPACE)]
+            out += [vlm.localize(_obs(step, boxes), PRESS)]
+            if ask_goal:
+                goals.append(vlm.localize(goal, PRESS))
+        return out, goals
+
+    plain, _ = answers(False)
+    asked, goals = answers(True)
+    assert asked == plain
+    assert all(g == goals[0] for g in goals) and goals[0].subgoal_name == "cup"
+    assert goals[0].end_effector is not None and not goals[0].privileged
+    assert abs(goals[0].end_effector.center[1] - 36) < 6  # the goal's hand, not the episode's
+    exact = SyntheticVLM("flat", "perfect", sight=SIGHT).localize(goal, PRESS)
+    assert exact.end_effector == _box(40, 36) and exact.subgoal == _box(40, 40)

@@ -42,7 +42,7 @@ from vlmpc.control import run_episode
 from vlmpc.cost import pixel_cost
 from vlmpc.evaluation.compose import Episode, build_episode
 from vlmpc.evaluation.options import EpisodeConfig
-from vlmpc.planner import VLMPCPlanner
+from vlmpc.planner import VLMPCPlanner, goal_box_pair
 from vlmpc.tracking import localization_boxes
 from vlmpc.types import Box, Observation, PlanResult, Task
 from vlmpc.worlds.env import Simulator
@@ -242,8 +242,21 @@ class _Probe:
             except ValueError:
                 boxes = None
         valid = np.ones(len(result.samples), dtype=bool)
+        goal_boxes = None
+        if result.localization is not None and result.goal_localization is not None:
+            goal_boxes = goal_box_pair(result.localization, result.goal_localization)
         breakdown, total, _, _ = self.inner.score(
-            obs, task, result.samples, result.mu, videos, valid, boxes, fixed, result.w_pixel, []
+            obs,
+            task,
+            result.samples,
+            result.mu,
+            videos,
+            valid,
+            boxes,
+            fixed,
+            result.w_pixel,
+            [],
+            goal_boxes=goal_boxes,
         )
 
         extra: dict[str, dict[str, np.ndarray]] = {"predicted": {}, "simulated": {}}
@@ -259,6 +272,9 @@ class _Probe:
             }
 
         predicted_videos = self.episode.recorder.last_videos
+        if breakdown.goal_box is not None and "goal_box" in result.cost_terms:
+            extra["predicted"]["goal_box"] = result.cost_terms["goal_box"]
+            extra["simulated"]["goal_box"] = breakdown.goal_box
         effector = obs.privileged.boxes.get(EFFECTOR)
         if isinstance(effector, Box) and self.goal_effector is not None:
             for source, v in (("predicted", predicted_videos), ("simulated", videos)):

@@ -34,7 +34,7 @@ from vlmpc.evaluation.options import (
 )
 from vlmpc.planner import Planner, build_planner
 from vlmpc.prediction.predictor import Predictor
-from vlmpc.types import Task
+from vlmpc.types import GOAL_STEP, Box, Observation, Task
 from vlmpc.vlm.base import VLM
 from vlmpc.worlds import World, WorldBuild
 from vlmpc.worlds.env import Env, Simulator
@@ -222,18 +222,42 @@ def build_episode(
         planner = parts.wrap(planner)
     description = describe_episode(config, spec, pconf, parts.own_predictor)
     description.update(parts.details)
+    task = parts.task
+    if pconf.cost.goal_box_weight > 0:
+        task = with_goal_view(task, parts.env, parts.goal_state)
     return Episode(
         config,
         parts.env,
         planner,
         vlm,
         recorder,
-        parts.task,
+        task,
         parts.goal_image,
         parts.start,
         description,
         parts.goal_state,
     )
+
+
+def with_goal_view(task: Task, env: Env, goal_state: np.ndarray | None) -> Task:
+    """The task with its goal image as an observation for φ_C on G (``Task.goal_view``): where
+    the world stores the goal state, with the simulator's knowledge of it (its boxes, scaled to
+    G), which only privileged parts and the synthetic VLM's detector read. The env is reset to
+    the goal state for that; the episode resets it to its start next."""
+    if task.goal_image is None or goal_state is None:
+        return task
+    seen = env.reset(state=goal_state)
+    (h, w), (h0, w0) = task.goal_image.shape[:2], seen.image.shape[:2]
+    sx, sy = w / w0, h / h0
+    privileged = replace(
+        seen.privileged,
+        boxes={
+            n: b.scale(sx, sy) if isinstance(b, Box) else b
+            for n, b in seen.privileged.boxes.items()
+        },
+    )
+    view = Observation(image=task.goal_image, step=GOAL_STEP, privileged=privileged)
+    return replace(task, goal_view=view)
 
 
 @dataclass

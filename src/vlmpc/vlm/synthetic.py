@@ -18,6 +18,8 @@ the way VLMs err (`vlmpc.vlm.synthetic_errors`):
 - sub-goals: the stages read from the instruction, advanced when the perceived boxes show it for
   ``advance_frames`` observations in a row (the VLM's own memory within an episode, as a VLM
   conversation keeps one; reset when the task changes or the observation step goes back);
+- φ_C on the goal image (``Observation.step == GOAL_STEP``, the task's ``goal_view``): the same
+  perception of the goal state's boxes, with draws of its own, outside the episode's memory;
 - φ_D: from the instruction and the goal kind only (the paper's prompt: 0 without a goal image,
   1 for a one-stage instruction, else 0.5), with an error rate.
 
@@ -35,7 +37,7 @@ from typing import Any
 
 import numpy as np
 
-from vlmpc.types import ActionSpace, Box, Observation, Task
+from vlmpc.types import GOAL_STEP, ActionSpace, Box, Observation, Task
 from vlmpc.vlm.base import CostWeight, DirectionProposal, Localization, VLMStats
 from vlmpc.vlm.synthetic_errors import ErrorRates, preset
 from vlmpc.vlm.synthetic_sight import Stage, TaskSight, WorldSight, load_sight
@@ -49,6 +51,7 @@ STILL_PX = 0.75
 # a stage that presses down once over its aim counts as over within this many dead zones: the
 # descent itself moves the hand down the image, which the view axis would otherwise chase
 PRESS_ZONE = 2.0
+GOAL_DRAWS = 7  # a seed word for the goal image's own error draws
 
 
 @dataclass
@@ -364,6 +367,8 @@ class SyntheticVLM:
 
     def localize(self, obs: Observation, task: Task) -> Localization:
         self.stats.calls += 1
+        if obs.step == GOAL_STEP:
+            return self._localize_goal(obs, task)
         ep = self._frame(obs, task)
         stage = self._stage(ep)
         found = [
@@ -375,6 +380,26 @@ class SyntheticVLM:
             interference=tuple(b for _, b in found),
             subgoal_name=stage.entity,
             interference_names=tuple(n for n, _ in found),
+            subgoal_fixed=stage.fixed,
+            privileged=False,
+        )
+
+    def _localize_goal(self, goal: Observation, task: Task) -> Localization:
+        """φ_C on the goal image: the effector and the current stage's entity as the goal
+        image shows them, after the error model. The episode's memory is not touched, and the
+        draws depend on the goal image only, so the answer is the same at every step (as one
+        cached reply of a VLM would be)."""
+        ep = self._episode
+        key = (task.name, task.instruction or "")
+        own = ep is not None and ep.key == key
+        sight = ep.sight if own and ep is not None else self.sight.read(task.name, task.instruction)
+        stage = sight.stages[ep.stage if own and ep is not None else 0]
+        pixels = zlib.crc32(np.ascontiguousarray(goal.image).tobytes())
+        seen = self._perceive(goal, np.random.default_rng([self.seed, pixels, GOAL_DRAWS]))
+        return Localization(
+            end_effector=seen.get(self.sight.effector),
+            subgoal=seen.get(stage.entity),
+            subgoal_name=stage.entity,
             subgoal_fixed=stage.fixed,
             privileged=False,
         )
