@@ -7,7 +7,7 @@ from typing import Any
 import pytest
 from vlm_helpers import ROBODESK_SPACE, goal_task, lang_task, make_obs
 
-from vlmpc.types import ActionSpace, Box, Observation, Task
+from vlmpc.types import GOAL_STEP, ActionSpace, Box, Observation, Task
 from vlmpc.vlm import (
     CostWeight,
     DirectionProposal,
@@ -84,6 +84,18 @@ def test_localize_keeps_last_known_boxes_and_resets_at_step_zero() -> None:
     assert kept.subgoal == BOXES.subgoal and kept.fallback == "last known boxes (timeout)"
     fresh = vlm.localize(make_obs(step=0), lang_task())  # new episode: nothing is known
     assert fresh.end_effector is None and fresh.fallback == "no boxes (timeout)"
+
+
+def test_the_goal_images_boxes_are_not_the_last_known_boxes_of_the_stream() -> None:
+    goal_boxes = Localization(end_effector=Box(20, 20, 24, 24), subgoal=None)
+    vlm = FallbackVLM(Scripted(BOXES, goal_boxes, VLMTimeout("t"), VLMTimeout("t")))
+    goal = make_obs(step=GOAL_STEP)
+    assert vlm.localize(make_obs(step=3), lang_task()) == BOXES
+    assert vlm.localize(goal, lang_task()) == goal_boxes
+    kept = vlm.localize(make_obs(step=4), lang_task())  # O_t's last boxes, not the goal's
+    assert kept.end_effector == BOXES.end_effector and kept.fallback is not None
+    failed = vlm.localize(goal, lang_task())  # no stale stream boxes for the goal image
+    assert failed.end_effector is None and failed.fallback == "no boxes (timeout)"
 
 
 def test_weight_fallback_depends_on_the_goal_image() -> None:

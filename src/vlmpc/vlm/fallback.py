@@ -22,7 +22,7 @@ import logging
 from collections import Counter
 from typing import Any
 
-from vlmpc.types import ActionSpace, Observation, Task
+from vlmpc.types import GOAL_STEP, ActionSpace, Observation, Task
 from vlmpc.vlm.base import VLM, CostWeight, DirectionProposal, Localization, VLMStats
 from vlmpc.vlm.cache import CallLog
 from vlmpc.vlm.errors import ReplayMiss, VLMError
@@ -134,14 +134,15 @@ class FallbackVLM:
         except ReplayMiss:
             raise
         except Exception as err:
-            if self._localization is not None:
+            if self._localization is not None and obs.step != GOAL_STEP:
                 text = f"last known boxes ({_reason(err)})"
                 self._record("localize", err, text)
                 return dataclasses.replace(self._localization, fallback=text)
             text = f"no boxes ({_reason(err)})"
             self._record("localize", err, text)
             return Localization(end_effector=None, subgoal=None, fallback=text)
-        self._localization = reply
+        if obs.step != GOAL_STEP:  # the goal image's boxes are no last known boxes of O_t
+            self._localization = reply
         return reply
 
     def choose_weight(self, obs: Observation, task: Task) -> CostWeight:
