@@ -10,7 +10,10 @@ Presets (``preset(name)``):
 - ``"cpu"``: N = 40, T = 4, i.e. 160 predicted frames per step. DMVFN-Act costs about 13–18 ms
   per frame at batch ~200 on a 2-core CPU, so prediction takes ≈ 2.1–2.9 s; tracking 3 boxes
   through 40×4 frames of 64×64 took 0.10 s and the pixel cost 3 ms (1 thread, loaded machine),
-  which keeps one RoboDesk step within 3 s (VLM latency not included).
+  which keeps one RoboDesk step within 3 s (VLM latency not included). It adds the goal-box
+  term at κ = 1 (``CostConfig.goal_box_weight``; the paper's cost has none): chosen with
+  `synthetic:gpt4o` on RoboDesk's buttons, tuning instances 0–5, against κ = 0, 0.5 and 3
+  (`docs/results/synthetic/`, "The goal-box term").
 - ``"vp2"``: the VP² MPPI baseline (REFERENCE.md §1): N = 200, T = 10, γ = 0.05,
   σ = [0.5, 0.5, 0.5, 0.1, 0.1] (RoboDesk's five axes), AR(1) β = 0.5.
 - World presets: a world registers its own (e.g. the block board's "board", for actions in
@@ -341,7 +344,8 @@ def preset(name: str) -> PlannerConfig:
         return PlannerConfig(sampling=SamplingConfig(num_samples=200, horizon=10, sigma=(1.0,)))
     if name == "cpu":
         return PlannerConfig(
-            sampling=SamplingConfig(num_samples=40, horizon=4, sigma=(0.5,), ar_beta=0.5)
+            sampling=SamplingConfig(num_samples=40, horizon=4, sigma=(0.5,), ar_beta=0.5),
+            cost=CostConfig(goal_box_weight=1.0),
         )
     if name == "vp2":
         return PlannerConfig(

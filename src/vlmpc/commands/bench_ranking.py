@@ -99,7 +99,13 @@ def run(args: argparse.Namespace) -> int:
             "steps": steps,
             "mean": summarise(states),
             "states": [
-                {"task": s.task, "instance": s.instance, "step": s.step, **s.metrics}
+                {
+                    "task": s.task,
+                    "instance": s.instance,
+                    "step": s.step,
+                    "w_pixel": s.w_pixel,
+                    **s.metrics,
+                }
                 for s in states
             ],
         }
