@@ -399,3 +399,19 @@ def test_pd_and_vs_keep_their_one_cost_without_the_goal_box_term(method: str) ->
     res, _ = _plan(planner, obs, _goal_task(env, obs))
     assert res.goal_localization is None and "goal_box" not in res.cost_terms
     assert vlm.calls["localize"] == (0 if method == "vlmpc-pd" else 1)
+
+
+def test_a_vlm_that_fails_on_the_goal_image_only_drops_the_goal_box_term() -> None:
+    class NoGoalVLM(ToyOracleVLM):
+        def localize(self, obs: Observation, task: Task) -> Localization:
+            if obs.step == GOAL_STEP:
+                raise KeyError("end_effector")
+            return super().localize(obs, task)
+
+    env = ToyPointEnv(with_obstacle=True)
+    obs = env.reset(seed=0)
+    cfg = PlannerConfig(method="vlmpc", sampling=SAMPLING, cost=CostConfig(goal_box_weight=2.0))
+    planner = build_planner(cfg, NoGoalVLM(w_pixel=1.0), ToyPredictor(env), env.action_space)
+    res, _ = _plan(planner, obs, env.goal_task())  # no goal view: G alone
+    assert "goal_box" not in res.cost_terms and np.isfinite(res.total_cost).all()
+    assert any("localize goal: no boxes (KeyError" in f for f in res.fallbacks)

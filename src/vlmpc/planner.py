@@ -193,7 +193,12 @@ class VLMPCPlanner:
         place is no entity the goal image shows)."""
         goal_obs = goal_observation(task)
         assert goal_obs is not None
-        reply = self.vlm.localize(goal_obs, task)
+        try:
+            reply = self.vlm.localize(goal_obs, task)
+        except Exception as err:  # a privileged VLM with no knowledge of G: no goal term
+            text = f"no boxes ({type(err).__name__}: {err})"
+            fallbacks.append(f"localize goal: {text}")
+            return Localization(end_effector=None, subgoal=None, fallback=text), (None, None)
         if reply.fallback:
             fallbacks.append(f"localize goal: {reply.fallback}")
         return reply, goal_box_pair(loc, reply)

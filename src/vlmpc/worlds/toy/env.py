@@ -283,11 +283,11 @@ class ToyOracleVLM:
 
     def localize(self, obs: Observation, task: Task) -> Localization:
         self.calls["localize"] += 1
-        boxes = obs.privileged["boxes"]
+        boxes = obs.privileged.boxes  # none on a goal image without its state
         obstacle = (boxes["obstacle"],) if "obstacle" in boxes else ()
         names = ("obstacle",) if obstacle else ()
         return Localization(
-            boxes["end_effector"], boxes["goal"], obstacle, "goal", names, None, True
+            boxes.get("end_effector"), boxes.get("goal"), obstacle, "goal", names, None, True
         )
 
     def choose_weight(self, obs: Observation, task: Task) -> CostWeight:
