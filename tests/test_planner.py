@@ -415,3 +415,19 @@ def test_a_vlm_that_fails_on_the_goal_image_only_drops_the_goal_box_term() -> No
     res, _ = _plan(planner, obs, env.goal_task())  # no goal view: G alone
     assert "goal_box" not in res.cost_terms and np.isfinite(res.total_cost).all()
     assert any("localize goal: no boxes (KeyError" in f for f in res.fallbacks)
+
+
+def test_phi_c_on_the_goal_image_is_asked_once_per_sub_goal() -> None:
+    env = ToyPointEnv(with_obstacle=True)
+    obs = env.reset(seed=0)
+    vlm = ToyOracleVLM(w_pixel=1.0)
+    cfg = PlannerConfig(method="vlmpc", sampling=SAMPLING, cost=CostConfig(goal_box_weight=2.0))
+    planner = build_planner(cfg, vlm, ToyPredictor(env), env.action_space)
+    task = _goal_task(env, obs)
+    first, _ = _plan(planner, obs, task, seed=0)
+    second, _ = _plan(planner, obs, task, seed=1)
+    assert vlm.calls["localize"] == 3  # O_t twice, G once
+    assert first.goal_localization == second.goal_localization
+    other = replace(task, goal_image=task.goal_image[::-1].copy(), goal_view=None)
+    _plan(planner, obs, other)  # another goal image is another question
+    assert vlm.calls["localize"] == 5

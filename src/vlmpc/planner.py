@@ -16,7 +16,8 @@ Ablations (``PlannerConfig.method``), each changing exactly one thing:
   gives it N = 1, σ = 0, w_sub = 0 and w_VLM = 1, so it executes μ_VLM, the VLM's direction alone.
 
 With ``CostConfig.goal_box_weight`` κ > 0 and a goal image, φ_C is asked on O_t at every step
-(also where w_D = 1) and on the goal image, and C += κ·Ĉ_G (the tracked effector and sub-goal
+(also where w_D = 1) and on the goal image (once per sub-goal: the same question on the same
+image), and C += κ·Ĉ_G (the tracked effector and sub-goal
 boxes against theirs in G; `vlmpc.cost`); not in PD and VS, which keep their one cost. With
 ``PlannerConfig.place_pixel_weight`` set, w_D is capped at that value while φ_C's sub-goal is a
 fixed place (an intermediate waypoint the goal image does not show); with
@@ -36,6 +37,7 @@ executes the first action of the weighted mean and asks no VLM. Its μ_sub is th
 
 from __future__ import annotations
 
+import zlib
 from typing import Protocol, runtime_checkable
 
 import numpy as np
@@ -156,6 +158,7 @@ class VLMPCPlanner:
         self.tracker = tracker
         self.cost = cost
         self.action_space = sampler.action_space
+        self._goal_replies: dict[tuple[object, ...], Localization] = {}  # φ_C on G, by question
 
     def initial_mu_sub(self) -> np.ndarray:
         return self.sampler.initial_mu_sub()
@@ -193,6 +196,18 @@ class VLMPCPlanner:
         place is no entity the goal image shows)."""
         goal_obs = goal_observation(task)
         assert goal_obs is not None
+        # the same question on the same image has the same answer: asked once per sub-goal
+        key = (
+            zlib.crc32(np.ascontiguousarray(goal_obs.image).tobytes()),
+            goal_obs.image.shape,
+            task.name,
+            task.instruction,
+            loc.subgoal_name,
+            loc.subgoal_fixed,
+        )
+        known = self._goal_replies.get(key)
+        if known is not None:
+            return known, goal_box_pair(loc, known)
         try:
             reply = self.vlm.localize(goal_obs, task)
         except Exception as err:  # a privileged VLM with no knowledge of G: no goal term
@@ -201,6 +216,8 @@ class VLMPCPlanner:
             return Localization(end_effector=None, subgoal=None, fallback=text), (None, None)
         if reply.fallback:
             fallbacks.append(f"localize goal: {reply.fallback}")
+        else:
+            self._goal_replies[key] = reply
         return reply, goal_box_pair(loc, reply)
 
     def score(

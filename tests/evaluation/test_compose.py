@@ -134,9 +134,9 @@ def test_play_is_deterministic_in_seed_task_instance() -> None:
     assert actions[0] == actions[1]
     assert actions[0] != actions[2]
     assert a["steps"] == len(a["records"]) == 4 and a["planned_steps"] == 3
-    # the oracle answers four questions per planned step: φ_s, φ_D, φ_C on O_t (w_D = 0.5 < 1)
-    # and φ_C on the goal image (the cpu preset's goal-box term)
-    assert a["vlm_calls"] == 12 and sum(r["vlm_calls"] for r in a["records"]) == 12
+    # the oracle answers three questions per planned step: φ_s, φ_D, φ_C on O_t (w_D = 0.5 < 1),
+    # and φ_C on the goal image once (the cpu preset's goal-box term: one sub-goal here)
+    assert a["vlm_calls"] == 10 and sum(r["vlm_calls"] for r in a["records"]) == 10
     assert a["records"][0]["vlm_calls"] == 0
 
 
