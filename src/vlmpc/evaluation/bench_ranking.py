@@ -39,7 +39,7 @@ import numpy as np
 import torch
 
 from vlmpc.control import run_episode
-from vlmpc.cost import pixel_cost
+from vlmpc.cost import goal_box_cost, pixel_cost
 from vlmpc.evaluation.compose import Episode, build_episode
 from vlmpc.evaluation.options import EpisodeConfig
 from vlmpc.planner import VLMPCPlanner, goal_box_pair
@@ -214,13 +214,11 @@ class _Probe:
         self, obs: Observation, effector: Box, videos: torch.Tensor, result: PlanResult
     ) -> np.ndarray:
         """The privileged probe (module docstring): (N,), lower = nearer the goal's effector."""
-        assert self.goal_effector is not None
         tracked = self.inner.tracker.track(obs.image, [effector], videos, result.samples)
-        h0, w0 = obs.image.shape[:2]
-        h, w = tracked.frame_size
-        g = self.goal_effector
-        goal = Box(g.x1 * w / w0, g.y1 * h / h0, g.x2 * w / w0, g.y2 * h / h0)
-        return _centre_gap(np.asarray(tracked.boxes)[:, :, 0], goal, tracked.frame_size)
+        # the goal frame is the env's render, the size of O_t
+        cost = goal_box_cost(tracked, (self.goal_effector, None), obs.image.shape[:2])
+        assert cost is not None  # the probe runs only with the goal's effector box
+        return cost
 
     def _rank(self, obs: Observation, task: Task, result: PlanResult) -> RankedState:
         env = self.episode.env
@@ -298,13 +296,6 @@ class _Probe:
             chosen=result.chosen,
             w_pixel=result.w_pixel,
         )
-
-
-def _centre_gap(boxes: np.ndarray, goal: Box, frame_size: tuple[int, int]) -> np.ndarray:
-    """Σ_τ ‖c(box_τ) − c(goal)‖ / diagonal for boxes (N, T, 4) -> (N,)."""
-    centres = (boxes[..., :2] + boxes[..., 2:]) / 2.0
-    diag = float(np.hypot(*frame_size))
-    return np.linalg.norm(centres - np.asarray(goal.center), axis=-1).sum(axis=1) / diag
 
 
 def rank_states(

@@ -389,11 +389,10 @@ class SyntheticVLM:
         image shows them, after the error model. The episode's memory is not touched, and the
         draws depend on the goal image only, so the answer is the same at every step (as one
         cached reply of a VLM would be)."""
-        ep = self._episode
         key = (task.name, task.instruction or "")
-        own = ep is not None and ep.key == key
-        sight = ep.sight if own and ep is not None else self.sight.read(task.name, task.instruction)
-        stage = sight.stages[ep.stage if own and ep is not None else 0]
+        ep = self._episode if self._episode is not None and self._episode.key == key else None
+        sight = ep.sight if ep is not None else self.sight.read(task.name, task.instruction)
+        stage = sight.stages[ep.stage if ep is not None else 0]
         pixels = zlib.crc32(np.ascontiguousarray(goal.image).tobytes())
         seen = self._perceive(goal, np.random.default_rng([self.seed, pixels, GOAL_DRAWS]))
         return Localization(
