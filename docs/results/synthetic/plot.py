@@ -1,82 +1,160 @@
-"""Success for each synthetic VLM preset, one line per method (RoboDesk, report set).
+"""The sweep's table and plot: success against the synthetic VLM's error level, one line a method.
 
-    python docs/results/synthetic/plot.py          # reads the committed runs beside this file
+    python docs/results/synthetic/plot.py            # reads sweep/ beside this file
+    python docs/results/synthetic/plot.py runs/sweep # or the cells of a sweep in progress
 
-Reads every episode file of the runs named in RUNS (per preset: VLMPC with the half-step direction
-alone, and the full-step direction alone; VP²-MPPI asks no VLM, so its row comes from the one
-run that holds it) and writes ``success_vs_error.png`` and
-``success_vs_error.md`` here.
+Reads the episode files of every cell ``WORLD/ROW/LEVEL`` that `sweep.sh` wrote (copied here as
+``sweep/``) and writes, per world, ``success_vs_error-WORLD.md`` (the table: successes / episodes
+per cell, the instances each cell holds, and per task at the gpt4o level) and
+``success_vs_error-WORLD.png`` beside this file. VP²-MPPI asks no VLM: its one cell (level
+"none") is drawn as a flat line.
 """
 
 from __future__ import annotations
 
 import json
+import sys
 from collections import defaultdict
 from pathlib import Path
 
 HERE = Path(__file__).resolve().parent
-# preset -> run folder; perfect has no errors; gpt4o errs more in grounding, qwen25vl in direction
-# (docs/synthetic-vlm.md), so the two are not ordered by one error level
-RUNS = {
-    "perfect": ("robodesk-perfect", "robodesk-perfect-direction-full"),
-    "gpt4o": ("robodesk-gpt4o", "robodesk-gpt4o-direction-full"),
-    "qwen25vl": ("robodesk-qwen25vl", "robodesk-qwen25vl-direction-full"),
-}
-LABELS = {
-    "vlmpc": "VLMPC (cpu preset)",
-    "vlm-direction": "direction alone, half sign step (w_VLM 0.5)",
-    "vlm-direction-full": "direction alone, full sign step (w_VLM 1)",
-    "vp2-mppi": "VP²-MPPI (no VLM)",
+LEVELS = ("perfect", "gpt4o", "qwen25vl", "qwen25vlx2")
+ROWS = {
+    "vlmpc": "VLMPC (shipped preset)",
+    "guide": "VLMPC, trusted-guide settings",
+    "pd": "VLMPC-PD (pixel cost only)",
+    "vs": "VLMPC-VS (knowledge cost only)",
+    "rs": "VLMPC-rs (random sampling)",
+    "direction": "the VLM's direction alone",
+    "mppi": "VP²-MPPI (no VLM)",
 }
 
 
-def successes(run: Path, suffix: str = "") -> dict[str, tuple[int, int]]:
-    """method (+ ``suffix``) -> (successes, episodes) over the run's episode files."""
-    counts: dict[str, list[int]] = defaultdict(lambda: [0, 0])
-    for f in sorted((run / "episodes").glob("*/*/*.json")):
-        method = f.parent.parent.name + suffix
-        counts[method][0] += bool(json.loads(f.read_text())["success"])
-        counts[method][1] += 1
-    return {m: (s, n) for m, (s, n) in counts.items()}
+def cell(path: Path) -> tuple[dict[str, list[int]], list[int]]:
+    """task -> [successes, episodes] over a cell's episode files, and the instances it holds."""
+    tasks: dict[str, list[int]] = defaultdict(lambda: [0, 0])
+    instances: set[int] = set()
+    for f in sorted((path / "episodes").glob("*/*/*.json")):
+        record = json.loads(f.read_text(encoding="utf-8"))
+        tasks[f.parent.name][0] += bool(record["success"])
+        tasks[f.parent.name][1] += 1
+        instances.add(int(record["instance"]))
+    return dict(tasks), sorted(instances)
 
 
-def main() -> None:
-    table = {
-        level: {**successes(HERE / main), **successes(HERE / full, "-full")}
-        for level, (main, full) in RUNS.items()
+def outcomes(path: Path) -> dict[tuple[str, int], bool]:
+    """(task, instance) -> success over a cell's episode files."""
+    got = {}
+    for f in sorted((path / "episodes").glob("*/*/*.json")):
+        record = json.loads(f.read_text(encoding="utf-8"))
+        got[(f.parent.name, int(record["instance"]))] = bool(record["success"])
+    return got
+
+
+def paired(root: Path) -> list[str]:
+    """VLMPC against every other row, start by start, at each level (the starts both hold)."""
+    lines = ["", "VLMPC against each row, start by start (won / lost on the starts both ran):", ""]
+    lines.append("| VLMPC against | " + " | ".join(LEVELS) + " |")
+    lines.append("|---|" + "---|" * len(LEVELS))
+    for row, label in ROWS.items():
+        if row == "vlmpc":
+            continue
+        texts = []
+        for level in LEVELS:
+            mine = outcomes(root / "vlmpc" / level)
+            other = outcomes(root / row / ("none" if row == "mppi" else level))
+            both = sorted(set(mine) & set(other))
+            won = sum(mine[k] and not other[k] for k in both)
+            lost = sum(other[k] and not mine[k] for k in both)
+            texts.append(f"{won} / {lost} of {len(both)}" if both else "–")
+        if any(t != "–" for t in texts):
+            lines.append(f"| {label} | " + " | ".join(texts) + " |")
+    return lines
+
+
+def span(instances: list[int]) -> str:
+    """ "10–19" for a run of instances, else the list."""
+    if not instances:
+        return "–"
+    if instances == list(range(instances[0], instances[-1] + 1)):
+        return f"{instances[0]}–{instances[-1]}"
+    return ",".join(map(str, instances))
+
+
+def world_table(root: Path) -> tuple[list[str], dict[str, list[float]]]:
+    """The markdown lines and, per row, success % per level (nan where a cell is missing)."""
+    cells = {
+        (row, level): cell(root / row / level)
+        for row in ROWS
+        for level in ((*LEVELS,) if row != "mppi" else ("none",))
+        if (root / row / level / "episodes").is_dir()
     }
-    mppi = next((t["vp2-mppi"] for t in table.values() if "vp2-mppi" in t), None)
-    lines = ["| method | " + " | ".join(RUNS) + " |", "|---|" + "---|" * len(RUNS)]
-    for method, label in LABELS.items():
-        cells = []
-        for level in RUNS:
-            got = table[level].get(method, mppi if method == "vp2-mppi" else None)
-            cells.append("–" if got is None else f"{got[0]}/{got[1]}")
-        lines.append(f"| {label} | " + " | ".join(cells) + " |")
-    (HERE / "success_vs_error.md").write_text("\n".join(lines) + "\n", encoding="utf-8")
+    head = "| method | " + " | ".join(LEVELS) + " | instances |"
+    lines = [head, "|---|" + "---|" * (len(LEVELS) + 1)]
+    curves: dict[str, list[float]] = {}
+    for row, label in ROWS.items():
+        texts, ys, held = [], [], set()
+        for level in LEVELS:
+            got = cells.get((row, "none" if row == "mppi" else level))
+            if got is None or not got[0]:
+                texts.append("–")
+                ys.append(float("nan"))
+                continue
+            s = sum(v[0] for v in got[0].values())
+            n = sum(v[1] for v in got[0].values())
+            texts.append(f"{s}/{n} ({100 * s / n:.0f} %)")
+            ys.append(100.0 * s / n)
+            held.add(span(got[1]))
+        if all(t == "–" for t in texts):
+            continue
+        lines.append(f"| {label} | " + " | ".join(texts) + f" | {'; '.join(sorted(held))} |")
+        curves[label] = ys
+    at_gpt4o = [per for (_, lv), (per, _) in cells.items() if lv in ("gpt4o", "none")]
+    tasks = sorted({t for per in at_gpt4o for t in per})
+    lines += ["", "At the gpt4o level, per task:", ""]
+    lines.append("| method | " + " | ".join(tasks) + " |")
+    lines.append("|---|" + "---|" * len(tasks))
+    for row, label in ROWS.items():
+        got = cells.get((row, "none" if row == "mppi" else "gpt4o"))
+        if got is None:
+            continue
+        per = got[0]
+        lines.append(
+            f"| {label} | "
+            + " | ".join(f"{per[t][0]}/{per[t][1]}" if t in per else "–" for t in tasks)
+            + " |"
+        )
+    return lines + paired(root), curves
 
+
+def plot(world: str, curves: dict[str, list[float]], out: Path) -> None:
     import matplotlib
 
     matplotlib.use("Agg")
     import matplotlib.pyplot as plt
 
-    fig, ax = plt.subplots(figsize=(5.5, 3.6))
-    levels = list(RUNS)
-    for method, label in LABELS.items():
-        ys = []
-        for level in levels:
-            got = table[level].get(method, mppi if method == "vp2-mppi" else None)
-            ys.append(float("nan") if got is None else 100.0 * got[0] / got[1])
-        ax.plot(levels, ys, marker="o", label=label)
-    ax.set_xlabel("synthetic VLM preset (perfect: no errors)")
-    ax.set_ylabel("success %, RoboDesk 10–15")
+    fig, ax = plt.subplots(figsize=(6.0, 3.8))
+    for label, ys in curves.items():
+        style = "--" if label.startswith("VP²") else "-"
+        ax.plot(list(LEVELS), ys, style, marker="o", label=label)
+    ax.set_xlabel("synthetic VLM preset (perfect: no errors; x2: twice qwen25vl's rates)")
+    ax.set_ylabel(f"success %, {world} report set")
     ax.set_ylim(0, 100)
     ax.grid(alpha=0.3)
-    ax.legend(fontsize=8)
+    ax.legend(fontsize=7)
     fig.tight_layout()
-    fig.savefig(HERE / "success_vs_error.png", dpi=120)
-    print("\n".join(lines))
+    fig.savefig(out, dpi=120)
+    plt.close(fig)
+
+
+def main(argv: list[str]) -> None:
+    sweep = Path(argv[0]) if argv else HERE / "sweep"
+    for root in sorted(p for p in sweep.iterdir() if p.is_dir()):
+        lines, curves = world_table(root)
+        (HERE / f"success_vs_error-{root.name}.md").write_text("\n".join(lines) + "\n", "utf-8")
+        plot(root.name, curves, HERE / f"success_vs_error-{root.name}.png")
+        print(f"## {root.name}\n" + "\n".join(lines) + "\n")
 
 
 if __name__ == "__main__":
-    main()
+    main(sys.argv[1:])

@@ -15,6 +15,7 @@
 #   LEVELS     comma-separated synthetic presets (default perfect,gpt4o,qwen25vl,qwen25vlx2:
 #              no errors, the two calibrated presets, twice the worse one's rates)
 #
+# VLMPC and WORKERS (default 2) name the command and its worker processes.
 # Cells land in runs/sweep/WORLD/ROW/LEVEL; docs/results/synthetic/plot.py reads them.
 set -euo pipefail
 world=${1:?WORLD: robodesk or ur5_table}
@@ -23,6 +24,7 @@ instances=${3:-10}
 levels=${4:-perfect,gpt4o,qwen25vl,qwen25vlx2}
 here=$(cd "$(dirname "$0")" && pwd)
 vlmpc=${VLMPC:-vlmpc}
+workers=${WORKERS:-2}
 
 case $world in
 robodesk)
@@ -47,9 +49,9 @@ esac
 IFS=, read -ra cells <<<"$levels"
 for level in "${cells[@]}"; do
   vlm=(--vlm "synthetic:$level")
-  [ "$level" = none ] && vlm=(--vlm synthetic:perfect)  # not asked by MPPI; recorded only
+  [ "$level" = none ] && vlm=(--vlm synthetic:gpt4o)  # not asked by MPPI; recorded only
   out="runs/sweep/$world/$row/$level"
   echo "== $world $row $level -> $out"
   "$vlmpc" eval "${args[@]}" --instances "$instances" --first-instance 10 --seeds 1 \
-    "${method[@]}" "${vlm[@]}" --predictor dmvfn --workers 2 --threads 1 --out "$out"
+    "${method[@]}" "${vlm[@]}" --predictor dmvfn --workers "$workers" --threads 1 --out "$out"
 done
