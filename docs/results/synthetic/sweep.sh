@@ -7,7 +7,8 @@
 #
 #   WORLD      robodesk (the five solvable tasks) | ur5_table (its four tasks)
 #   ROW        vlmpc      VLMPC with the world's shipped preset
-#              guide      VLMPC with the trusted-guide settings (RoboDesk: blocks-guide.toml)
+#              guide      VLMPC with the trusted-guide settings (RoboDesk: blocks-guide.toml; the
+#                         ur5 preset ships them, so on ur5_table this row is the vlmpc row)
 #              direction  the VLM's direction alone (N = 1, sigma = 0, a full sign step)
 #              pd | vs | rs  the ablations VLMPC-PD, -VS, -rs
 #              mppi       VP2-MPPI (asks no VLM: one cell, level "none")
@@ -33,7 +34,10 @@ robodesk)
   guide=(--config "$here/../robodesk-blocks/blocks-guide.toml") ;;
 ur5_table)
   args=(--suite ur5_table --tasks all)
-  guide=(--planner.cost.guide_weight 1) ;;
+  if [ "$row" = guide ]; then  # the ur5 preset ships the guide prior: its vlmpc row is this one
+    echo "ur5_table's preset already trusts the guide (lambda = 1): its guide row is the vlmpc row" >&2
+    exit 2
+  fi ;;
 *) echo "WORLD must be robodesk or ur5_table, got '$world'" >&2; exit 2 ;;
 esac
 
