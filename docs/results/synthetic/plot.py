@@ -69,7 +69,7 @@ def paired(root: Path) -> list[str]:
             texts.append(f"{won} / {lost} of {len(both)}" if both else "–")
         if any(t != "–" for t in texts):
             lines.append(f"| {label} | " + " | ".join(texts) + " |")
-    return lines
+    return lines if len(lines) > 5 else []
 
 
 def span(instances: list[int]) -> str:
