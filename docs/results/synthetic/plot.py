@@ -30,18 +30,6 @@ ROWS = {
 }
 
 
-def cell(path: Path) -> tuple[dict[str, list[int]], list[int]]:
-    """task -> [successes, episodes] over a cell's episode files, and the instances it holds."""
-    tasks: dict[str, list[int]] = defaultdict(lambda: [0, 0])
-    instances: set[int] = set()
-    for f in sorted((path / "episodes").glob("*/*/*.json")):
-        record = json.loads(f.read_text(encoding="utf-8"))
-        tasks[f.parent.name][0] += bool(record["success"])
-        tasks[f.parent.name][1] += 1
-        instances.add(int(record["instance"]))
-    return dict(tasks), sorted(instances)
-
-
 def outcomes(path: Path) -> dict[tuple[str, int], bool]:
     """(task, instance) -> success over a cell's episode files."""
     got = {}
@@ -49,6 +37,16 @@ def outcomes(path: Path) -> dict[tuple[str, int], bool]:
         record = json.loads(f.read_text(encoding="utf-8"))
         got[(f.parent.name, int(record["instance"]))] = bool(record["success"])
     return got
+
+
+def cell(path: Path) -> tuple[dict[str, list[int]], list[int]]:
+    """task -> [successes, episodes] over a cell's episode files, and the instances it holds."""
+    tasks: dict[str, list[int]] = defaultdict(lambda: [0, 0])
+    got = outcomes(path)
+    for (task, _), success in got.items():
+        tasks[task][0] += success
+        tasks[task][1] += 1
+    return dict(tasks), sorted({instance for _, instance in got})
 
 
 def paired(root: Path) -> list[str]:
