@@ -30,7 +30,10 @@ ROWS = {
 }
 
 
-def outcomes(path: Path) -> dict[tuple[str, int], bool]:
+Outcomes = dict[tuple[str, int], bool]
+
+
+def outcomes(path: Path) -> Outcomes:
     """(task, instance) -> success over a cell's episode files."""
     got = {}
     for f in sorted((path / "episodes").glob("*/*/*.json")):
@@ -39,35 +42,46 @@ def outcomes(path: Path) -> dict[tuple[str, int], bool]:
     return got
 
 
-def cell(path: Path) -> tuple[dict[str, list[int]], list[int]]:
-    """task -> [successes, episodes] over a cell's episode files, and the instances it holds."""
+def per_task(got: Outcomes) -> dict[str, list[int]]:
+    """task -> [successes, episodes]."""
     tasks: dict[str, list[int]] = defaultdict(lambda: [0, 0])
-    got = outcomes(path)
     for (task, _), success in got.items():
         tasks[task][0] += success
         tasks[task][1] += 1
-    return dict(tasks), sorted({instance for _, instance in got})
+    return dict(tasks)
 
 
-def paired(root: Path) -> list[str]:
+def cell_level(row: str, level: str) -> str:
+    """The cell's level: VP²-MPPI's one cell is "none" at every level."""
+    return "none" if row == "mppi" else level
+
+
+def paired(cells: dict[tuple[str, str], Outcomes]) -> list[str]:
     """VLMPC against every other row, start by start, at each level (the starts both hold)."""
-    lines = ["", "VLMPC against each row, start by start (won / lost on the starts both ran):", ""]
-    lines.append("| VLMPC against | " + " | ".join(LEVELS) + " |")
-    lines.append("|---|" + "---|" * len(LEVELS))
+    rows = []
     for row, label in ROWS.items():
         if row == "vlmpc":
             continue
         texts = []
         for level in LEVELS:
-            mine = outcomes(root / "vlmpc" / level)
-            other = outcomes(root / row / ("none" if row == "mppi" else level))
+            mine = cells.get(("vlmpc", level), {})
+            other = cells.get((row, cell_level(row, level)), {})
             both = sorted(set(mine) & set(other))
             won = sum(mine[k] and not other[k] for k in both)
             lost = sum(other[k] and not mine[k] for k in both)
             texts.append(f"{won} / {lost} of {len(both)}" if both else "–")
         if any(t != "–" for t in texts):
-            lines.append(f"| {label} | " + " | ".join(texts) + " |")
-    return lines if len(lines) > 5 else []
+            rows.append(f"| {label} | " + " | ".join(texts) + " |")
+    if not rows:
+        return []
+    return [
+        "",
+        "VLMPC against each row, start by start (won / lost on the starts both ran):",
+        "",
+        "| VLMPC against | " + " | ".join(LEVELS) + " |",
+        "|---|" + "---|" * len(LEVELS),
+        *rows,
+    ]
 
 
 def span(instances: list[int]) -> str:
@@ -82,9 +96,9 @@ def span(instances: list[int]) -> str:
 def world_table(root: Path) -> tuple[list[str], dict[str, list[float]]]:
     """The markdown lines and, per row, success % per level (nan where a cell is missing)."""
     cells = {
-        (row, level): cell(root / row / level)
+        (row, level): outcomes(root / row / level)
         for row in ROWS
-        for level in ((*LEVELS,) if row != "mppi" else ("none",))
+        for level in {cell_level(row, lv) for lv in LEVELS}
         if (root / row / level / "episodes").is_dir()
     }
     head = "| method | " + " | ".join(LEVELS) + " | instances |"
@@ -93,36 +107,34 @@ def world_table(root: Path) -> tuple[list[str], dict[str, list[float]]]:
     for row, label in ROWS.items():
         texts, ys, held = [], [], set()
         for level in LEVELS:
-            got = cells.get((row, "none" if row == "mppi" else level))
-            if got is None or not got[0]:
+            got = cells.get((row, cell_level(row, level)))
+            if not got:
                 texts.append("–")
                 ys.append(float("nan"))
                 continue
-            s = sum(v[0] for v in got[0].values())
-            n = sum(v[1] for v in got[0].values())
+            s, n = sum(got.values()), len(got)
             texts.append(f"{s}/{n} ({100 * s / n:.0f} %)")
             ys.append(100.0 * s / n)
-            held.add(span(got[1]))
+            held.add(span(sorted({instance for _, instance in got})))
         if all(t == "–" for t in texts):
             continue
         lines.append(f"| {label} | " + " | ".join(texts) + f" | {'; '.join(sorted(held))} |")
         curves[label] = ys
-    at_gpt4o = [per for (_, lv), (per, _) in cells.items() if lv in ("gpt4o", "none")]
-    tasks = sorted({t for per in at_gpt4o for t in per})
+    at_gpt4o = {row: per_task(cells.get((row, cell_level(row, "gpt4o")), {})) for row in ROWS}
+    tasks = sorted({t for per in at_gpt4o.values() for t in per})
     lines += ["", "At the gpt4o level, per task:", ""]
     lines.append("| method | " + " | ".join(tasks) + " |")
     lines.append("|---|" + "---|" * len(tasks))
     for row, label in ROWS.items():
-        got = cells.get((row, "none" if row == "mppi" else "gpt4o"))
-        if got is None:
+        per = at_gpt4o[row]
+        if not per:
             continue
-        per = got[0]
         lines.append(
             f"| {label} | "
             + " | ".join(f"{per[t][0]}/{per[t][1]}" if t in per else "–" for t in tasks)
             + " |"
         )
-    return lines + paired(root), curves
+    return lines + paired(cells), curves
 
 
 def plot(world: str, curves: dict[str, list[float]], out: Path) -> None:
