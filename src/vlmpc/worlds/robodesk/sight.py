@@ -18,13 +18,7 @@ Stages, as a reader of the instruction would plan them (offsets in units of the 
 - "press the red button": over the button, press down; done never (the light is not read).
 - "slide the sliding door on the shelf to the right": beside the handle's left, then push right.
 - "pull the drawer open": over the handle's far side, lower, pull toward the camera.
-- "push the upright / flat block off the table": beside the block's left (one box width, and half
-  a box height below its centre in the image), lower the hand to the desk, push right at that
-  height. Half a box lower: the effector's box here is the fingers, reaching up the image past
-  the working point; with the anchor on the block's centre row the hand passes behind the block.
-  Chosen on tuning instances 0–9 of both blocks, the `perfect` direction alone: the earlier
-  table (beside at 1.5 widths, pressing down on the way there and through the push) solved 3/20,
-  this one 10/20 (`docs/synthetic-vlm.md`, "The block stages").
+- "push the upright / flat block off the table": beside the block's left, lower, push right.
 """
 
 from __future__ import annotations
@@ -63,27 +57,15 @@ def _push_button(color: str) -> TaskSight:
     )
 
 
-BESIDE = (-1.0, 0.5)  # one box width left of the block, half a box height down the image
-
-
 def _push_off(block: str) -> TaskSight:
     return TaskSight(
         stages=(
-            Stage(block, f"beside the {block}'s left", BESIDE, "hold", "closed"),
-            Stage(
-                block,
-                "lower the hand to the desk",
-                BESIDE,
-                "down",
-                "closed",
-                advance="steps",
-                steps=1,
-            ),
+            Stage(block, f"down beside the {block}'s left", (-1.5, 0.0), "down", "closed"),
             Stage(
                 block,
                 f"push the {block} right, off the table",
-                (3.0, BESIDE[1]),
-                "hold",
+                (3.0, 0.0),
+                "down",
                 "closed",
                 advance="never",
             ),
