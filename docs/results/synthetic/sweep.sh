@@ -31,7 +31,8 @@ case $world in
 robodesk)
   args=(--suite robodesk --preset cpu
     --tasks push_red,push_green,push_blue,flat_block_off_table,upright_block_off_table)
-  guide=(--config "$here/../robodesk-blocks/blocks-guide.toml") ;;
+  # relative to the working directory, so that run.json names it as the user would
+  guide=(--config "$(realpath --relative-to="$PWD" "$here/../robodesk-blocks/blocks-guide.toml")") ;;
 ur5_table)
   args=(--suite ur5_table --tasks all)
   if [ "$row" = guide ]; then  # the ur5 preset ships the guide prior: its vlmpc row is this one
