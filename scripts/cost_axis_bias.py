@@ -21,9 +21,9 @@ from typing import Any
 
 import numpy as np
 import torch
-from scipy.stats import spearmanr
 
 from vlmpc.control import run_episode
+from vlmpc.evaluation.bench_ranking import rank_correlation
 from vlmpc.evaluation.compose import build_episode
 from vlmpc.evaluation.options import EpisodeConfig
 from vlmpc.types import Observation, PlanResult, Task
@@ -78,7 +78,7 @@ class DirectionWithCosts:
             ok = np.isfinite(cost)
             if ok.sum() >= 5:
                 row[name] = {
-                    a: round(float(spearmanr(cost[ok], first[ok, i])[0]), 2)
+                    a: round(rank_correlation(cost[ok], first[ok, i]), 2)
                     for i, a in enumerate(AXES)
                 }
         return row
