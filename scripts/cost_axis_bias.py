@@ -1,8 +1,9 @@
 """Which way does each cost term push the first action? (RoboDesk, the synthetic VLM)
 
-Drives one episode by the VLM's direction alone (a full sign step, its gripper), and at every
-step also plans with VLMPC on the same observation, to read the candidates' costs: for each cost
-term (C_P, C_VLM, the total C, and the per-term breakdown), Spearman's ρ between the term and
+Drives one episode by the VLM's direction alone (μ_VLM of eq. 2: a sign step and its gripper),
+and at every step also plans with VLMPC on the same observation, to read the candidates' costs:
+for each cost term (C_P, C_VLM, the total C, and the per-term breakdown), Spearman's ρ between
+the term and
 each candidate's first action along dx, dy, dz. ρ > 0 on an axis: the term penalises moving
 that way. Prints one JSON line a step (the VLM's signs, the true effector and block positions
 for the reader, the ρ per term and axis, the action VLMPC would have chosen).
@@ -34,8 +35,8 @@ AXES = ("dx", "dy", "dz")
 class DirectionWithCosts:
     """Plans with VLMPC (to read its costs) and executes the VLM's direction alone."""
 
-    def __init__(self, inner: Any, names: tuple[str, ...], gripper: int | None, block: str):
-        self.inner, self.names, self.gripper, self.block = inner, names, gripper, block
+    def __init__(self, inner: Any, block: str):
+        self.inner, self.block = inner, block
         self.queries_direction = inner.queries_direction
 
     def initial_mu_sub(self) -> np.ndarray:
@@ -52,10 +53,8 @@ class DirectionWithCosts:
     ) -> tuple[PlanResult, np.ndarray]:
         r, nxt = self.inner.plan(obs, prev_image, past_actions, task, mu_sub, rng)
         print(json.dumps(self._row(obs, r)), flush=True)
-        signs = r.direction.signs if r.direction is not None else {}
-        action = np.array([float(signs.get(n, 0)) for n in self.names])
-        if self.gripper is not None and r.direction is not None and r.direction.gripper is not None:
-            action[self.gripper] = 1.0 if r.direction.gripper else -1.0
+        # the direction alone's action: μ_VLM (eq. 2), the gripper mapped by the action space
+        action = self.inner.sampler.vlm_mean(r.direction) if r.direction is not None else r.action
         return dataclasses.replace(r, action=action), nxt
 
     def _row(self, obs: Observation, r: PlanResult) -> dict[str, Any]:
@@ -102,9 +101,7 @@ def main() -> None:
         predictor="dmvfn",
     )
     ep = build_episode(config)
-    space = ep.env.action_space
-    block = args.task.removesuffix("_off_table")
-    planner = DirectionWithCosts(ep.planner, space.names, space.gripper, block)
+    planner = DirectionWithCosts(ep.planner, args.task.removesuffix("_off_table"))
     result = run_episode(
         ep.env, planner, ep.task, ep.vlm, args.steps, rng=ep.rng(), state=ep.reset_state
     )
