@@ -51,11 +51,14 @@ class Renderers:
         return r.render().copy()
 
     def geom_ids(self, data: mj.MjData, camera: str, height: int, width: int) -> np.ndarray:
-        """(height, width) geom id of every pixel of ``camera``'s frame, −1 where none is seen."""
+        """(height, width) geom id of every pixel of ``camera``'s frame, −1 where none is seen;
+        a flex's pixels have the pseudo geom id ``ngeom + flex id``."""
         r = self._get(height, width, True)
         r.update_scene(data, camera)
         seg = r.render()
-        return np.where(seg[..., 1] == int(mj.mjtObj.mjOBJ_GEOM), seg[..., 0], -1)
+        kind = seg[..., 1]
+        flex = np.where(kind == int(mj.mjtObj.mjOBJ_FLEX), self.model.ngeom + seg[..., 0], -1)
+        return np.where(kind == int(mj.mjtObj.mjOBJ_GEOM), seg[..., 0], flex)
 
     def close(self) -> None:
         for r in self._made.values():

@@ -39,10 +39,11 @@ from vlmpc.types import Box, Observation, Task
 from vlmpc.worlds.env import StepOutcome
 from vlmpc.worlds.mujoco_env import MujocoEnv, Renderers
 from vlmpc.worlds.ur5_table.arm_model import ArmModel, arm_seed, build_model, read_arm
+from vlmpc.worlds.ur5_table.cloth import add_air_drag, cloth_centre
 from vlmpc.worlds.ur5_table.kinematics import DlsIK
 from vlmpc.worlds.ur5_table.mechanics import GRASPABLE
 from vlmpc.worlds.ur5_table.parts import find_parts, show_lamp, show_wiped
-from vlmpc.worlds.ur5_table.scene import OBJECTS, TABLECLOTHS, build_mjcf
+from vlmpc.worlds.ur5_table.scene import OBJECTS, TABLECLOTHS, TOWEL_KINDS, build_mjcf
 from vlmpc.worlds.ur5_table.solvers import ORACLE_GUIDES
 from vlmpc.worlds.ur5_table.start import draw_start, place
 from vlmpc.worlds.ur5_table.state import EXTRA as EXTRA
@@ -104,6 +105,8 @@ class UR5TableEnv(MujocoEnv):
         timestep, substeps: physics settings (a control step lasts timestep · substeps).
         shadows, offsamples: render settings (see `docs/results/ur5_table` for their cost).
         arm: an arm model file in place of the built-in UR5 (`ur5_table.arm_model`), or None.
+        towel: "articulated" (rigid strips, a raised fold) or "flex" (a deformable cloth,
+            `ur5_table.cloth`); in the tasks with a towel only.
     """
 
     action_space = TOOL_SPACE
@@ -121,6 +124,7 @@ class UR5TableEnv(MujocoEnv):
         shadows: bool = False,
         offsamples: int = 0,
         arm: ArmModel | None = None,
+        towel: str = "articulated",
     ) -> None:
         self.task = check_task(task)
         if not 32 <= image_size <= 512:
@@ -130,11 +134,14 @@ class UR5TableEnv(MujocoEnv):
             raise ValueError(f"instruction {instruction!r} asks for another task than {task}")
         if not (0.0005 <= timestep <= 0.01 and 5 <= substeps <= 200):
             raise ValueError("timestep must be in [0.0005, 0.01] s and substeps in [5, 200]")
+        if towel not in TOWEL_KINDS:
+            raise ValueError(f"towel must be one of {TOWEL_KINDS}, got {towel!r}")
         super().__init__(image_size)
+        self.towel = towel
         self.objects = OBJECTS[task]
         self.substeps, self.ramp = substeps, max(1, round(substeps * RAMP_SUBSTEPS / SUBSTEPS))
         xml = build_mjcf(
-            self.objects, TABLECLOTHS[tablecloth], timestep, "articulated", shadows, offsamples
+            self.objects, TABLECLOTHS[tablecloth], timestep, towel, shadows, offsamples
         )
         self._xml = xml
         self.arm = arm
@@ -149,6 +156,8 @@ class UR5TableEnv(MujocoEnv):
         self.data = mj.MjData(self.model)
         m = self.model
         self._parts = find_parts(m, self.objects, self._ik.joints)
+        if self._parts.contacts.cloth is not None:
+            add_air_drag(m, self._parts.contacts.cloth)
         self._entities = geoms_by_entity(m, self.objects)
         if "lamp" in self.objects:  # the switch is the lamp task's sub-goal: a box of its own
             self._entities["switch"] = geoms_by_entity(m, ("switch",))["switch"]
@@ -284,7 +293,11 @@ class UR5TableEnv(MujocoEnv):
     def positions(self) -> dict[str, np.ndarray]:
         """World positions (3,) in metres: objects, "switch", "bulb", "end_effector"."""
         d, m = self.data, self.model
-        pos = {o: d.xpos[m.body(o).id].copy() for o in self.objects}
+        cloth = self._parts.contacts.cloth
+        pos = {
+            o: cloth_centre(d, cloth) if o == "towel" and cloth else d.xpos[m.body(o).id].copy()
+            for o in self.objects
+        }
         if "lamp" in self.objects:
             pos["switch"] = d.geom_xpos[m.geom("switch").id].copy()
             pos["bulb"] = d.geom_xpos[m.geom("bulb").id].copy()

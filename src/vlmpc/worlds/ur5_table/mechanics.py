@@ -5,10 +5,12 @@ Nothing here changes the physics: grasps are friction between the finger pads an
 slips out. The wiped water cells and the lamp's latch are task state read from the contacts.
 
 - Held: the graspable object (``GRASPABLE``) that both finger pads touch with a normal force of
-  at least ``HOLD_FORCE`` each.
+  at least ``HOLD_FORCE`` each; the flex towel: both pads press on it along the jaws' closing
+  axis with at least ``CLOTH_HOLD_FORCE`` while the jaws are commanded closed (a pinch, not
+  open pads pushed into a cloth below them).
 - Wipe: a water cell is wiped when a towel geom lies over its centre while that geom touches the
   tablecloth with a normal force of at least ``WIPE_FORCE`` and slides at ``WIPE_SPEED`` or more:
-  the cloth pressed on the table and moving.
+  the cloth pressed on the table and moving (the flex towel: `ur5_table.cloth`).
 - Press: a gripper geom touches the lamp's switch with at least ``PRESS_FORCE``.
 
 Contacts and their forces must be current (after `mj_forward` or `mj_step`).
@@ -21,7 +23,10 @@ from dataclasses import dataclass
 import mujoco as mj
 import numpy as np
 
+from vlmpc.worlds.ur5_table.cloth import WIPE_SPEED, Cloth, cloth_parts, cloth_pressed_cells
+
 __all__ = [
+    "CLOTH_HOLD_FORCE",
     "GRASPABLE",
     "HOLD_FORCE",
     "PRESS_FORCE",
@@ -39,8 +44,11 @@ __all__ = [
 
 GRASPABLE = ("banana", "towel")
 HOLD_FORCE = 1.0  # N a pad
+# N a pad on the flex towel, along the closing axis: the jaws close to their stop through a
+# pinched cloth, so the pads press on its folds with 0.4-7 N while it hangs from them
+# (measured), not with the grip force
+CLOTH_HOLD_FORCE = 0.1
 WIPE_FORCE = 0.03  # N: a third of one towel strip's weight
-WIPE_SPEED = 0.01  # m/s
 PRESS_FORCE = 1.0  # N
 
 
@@ -56,6 +64,7 @@ class ContactParts:
         table: the tablecloth geom.
         towel: ids of the towel's geoms (empty without a towel).
         switch: the lamp's switch geom, −1 without a lamp.
+        cloth: the towel's flex (`ur5_table.cloth`), None for the rigid towel or none.
     """
 
     pads: np.ndarray
@@ -65,6 +74,7 @@ class ContactParts:
     table: int
     towel: np.ndarray
     switch: int
+    cloth: Cloth | None = None
 
 
 def _subtree(model: mj.MjModel, root: int) -> np.ndarray:
@@ -79,10 +89,18 @@ def _subtree(model: mj.MjModel, root: int) -> np.ndarray:
     return np.array(out, dtype=int)
 
 
+def _object_geoms(model: mj.MjModel, name: str) -> np.ndarray:
+    """Geom ids of object ``name``: its body subtree, or a flex's pseudo geom id."""
+    fid = mj.mj_name2id(model, mj.mjtObj.mjOBJ_FLEX, name)
+    if fid >= 0:
+        return np.array([model.ngeom + fid])
+    return _subtree(model, model.body(name).id)
+
+
 def contact_parts(model: mj.MjModel, objects: tuple[str, ...]) -> ContactParts:
     """The `ContactParts` of a model built for ``objects`` (`scene.build_mjcf`)."""
     m = model
-    present = {o: _subtree(m, m.body(o).id) for o in GRASPABLE if o in objects}
+    present = {o: _object_geoms(m, o) for o in GRASPABLE if o in objects}
     return ContactParts(
         pads=np.array([m.geom("finger_left").id, m.geom("finger_right").id]),
         gripper=_subtree(m, m.body("hand").id),
@@ -91,19 +109,23 @@ def contact_parts(model: mj.MjModel, objects: tuple[str, ...]) -> ContactParts:
         table=m.geom("tablecloth").id,
         towel=present.get("towel", np.zeros(0, dtype=int)),
         switch=m.geom("switch").id if "lamp" in objects else -1,
+        cloth=cloth_parts(m) if "towel" in objects else None,
     )
 
 
 def _contacts(model: mj.MjModel, data: mj.MjData) -> list[tuple[int, int, float]]:
-    """(geom1, geom2, normal force N) of every active contact."""
+    """(geom1, geom2, normal force N) of every active contact; a flex side (the cloth) has the
+    pseudo geom id ``model.ngeom + flex id`` (`ur5_table.cloth`)."""
+    n = data.ncon
+    if n == 0:
+        return []
+    con = data.contact
+    geom = np.where(con.geom[:n] >= 0, con.geom[:n], model.ngeom + con.flex[:n])  # (n, 2)
     out = []
     force = np.zeros(6)
-    for i in range(data.ncon):
-        c = data.contact[i]
-        if c.efc_address < 0:
-            continue
-        mj.mj_contactForce(model, data, i, force)
-        out.append((int(c.geom1), int(c.geom2), float(force[0])))
+    for i in np.flatnonzero(con.efc_address[:n] >= 0):
+        mj.mj_contactForce(model, data, int(i), force)
+        out.append((int(geom[i, 0]), int(geom[i, 1]), float(force[0])))
     return out
 
 
@@ -116,17 +138,43 @@ def _force_between(contacts: list[tuple[int, int, float]], a: np.ndarray, b: np.
     return total
 
 
-def held_object(model: mj.MjModel, data: mj.MjData, parts: ContactParts) -> int:
-    """Index in ``GRASPABLE`` of the object both pads press on, −1 when none."""
+def held_object(
+    model: mj.MjModel, data: mj.MjData, parts: ContactParts, jaws_open: bool = False
+) -> int:
+    """Index in ``GRASPABLE`` of the object both pads press on, −1 when none (``jaws_open``:
+    the jaws are commanded open, so a cloth they touch is not pinched)."""
     contacts = _contacts(model, data)
     for i, name in enumerate(GRASPABLE):
         geoms = parts.objects.get(name)
         if geoms is None:
             continue
+        if name == "towel" and parts.cloth is not None:
+            squeeze = min(_squeeze(model, data, p, int(geoms[0])) for p in parts.pads)
+            if not jaws_open and squeeze >= CLOTH_HOLD_FORCE:
+                return i
+            continue
         forces = [_force_between(contacts, np.array([p]), geoms) for p in parts.pads]
         if min(forces) >= HOLD_FORCE:
             return i
     return -1
+
+
+def _squeeze(model: mj.MjModel, data: mj.MjData, pad: int, target: int) -> float:
+    """Normal force (N) of ``pad`` on geom ``target`` (a pseudo geom id: the cloth) along the
+    jaws' closing axis: pressing on it from the side, not resting on it from above."""
+    n = data.ncon
+    if n == 0:
+        return 0.0
+    con = data.contact
+    geom = np.where(con.geom[:n] >= 0, con.geom[:n], model.ngeom + con.flex[:n])
+    jaw = data.geom_xmat[pad].reshape(3, 3)[:, 1]  # the pad's y: the closing axis
+    total, force = 0.0, np.zeros(6)
+    for i in np.flatnonzero(((geom == pad) | (geom == target)).sum(axis=1) == 2):
+        if con.efc_address[i] < 0:
+            continue
+        mj.mj_contactForce(model, data, int(i), force)
+        total += float(force[0]) * abs(float(con.frame[i, :3] @ jaw))
+    return total
 
 
 def gripper_touches(model: mj.MjModel, data: mj.MjData, parts: ContactParts, name: str) -> bool:
@@ -175,6 +223,8 @@ def pressed_cells(
     its centre moves at ``WIPE_SPEED`` or more along the table; the cells whose centres lie
     inside its footprint (its box seen from above) are the ones it wipes.
     """
+    if parts.cloth is not None:
+        return cloth_pressed_cells(model, data, parts.cloth, parts.table, cells)
     hit = np.zeros(len(cells), dtype=bool)
     if not parts.towel.size or not cells.size:
         return hit

@@ -30,7 +30,8 @@ class Parts:
         finger_q: (2,) qpos addresses of the finger slides (left, right).
         tcp: the "tcp" site id.
         switch: qpos address of the lamp's switch slide, −1 without a lamp.
-        free: object -> (qpos address, dof address) of its free joint (every object but water).
+        free: object -> (qpos address, dof address) of its free joint (every object but water
+            and the flex towel, whose vertices have joints of their own: ``contacts.cloth``).
         cells: (C,) geom ids of the water cells, row-major (C = ``WATER_GRID``², 0 without water).
         cell_rgba: (C, 4) the cells' colours when dry, or None without water.
         towel_geoms: geom ids of the towel's strips (empty without a towel).
@@ -68,7 +69,7 @@ def find_parts(
         free={
             o: (int(m.joint(o).qposadr[0]), int(m.joint(o).dofadr[0]))
             for o in objects
-            if o != "water"
+            if o != "water" and mj.mj_name2id(m, mj.mjtObj.mjOBJ_FLEX, o) < 0
         },
         cells=cells,
         cell_rgba=m.geom_rgba[cells].copy() if cells.size else None,

@@ -23,11 +23,12 @@ World frame: the robot base stands on the table top at the origin, z up; the arm
   table and every object, never with itself (the link next to the base is also excluded from
   the table it stands on).
 - **Objects** (only the task's own are built): ``towel`` (a thin cloth of rigid strips chained by
-  hinges along the jaws' axis, its middle one a raised fold the jaws pinch; or a MuJoCo flex grid
-  for the cost comparison), ``banana`` (three capsules on an arc), ``bowl`` (a bottom and a ring
-  of wall boxes), ``lamp`` (heavy base, pole, shade, bulb, a spring-loaded push switch on a slide
-  joint, a spot light that is switched on with it), ``bottle`` and the ``water`` patch: a grid of
-  flat cells without collision, each made invisible (alpha 0, the tablecloth shows) when wiped.
+  hinges along the jaws' axis, its middle one a raised fold the jaws pinch; or a deformable
+  MuJoCo flex cloth the jaws pinch off the table, `ur5_table.cloth`), ``banana`` (three capsules
+  on an arc), ``bowl`` (a bottom and a ring of wall boxes), ``lamp`` (heavy base, pole, shade,
+  bulb, a spring-loaded push switch on a slide joint, a spot light that is switched on with it),
+  ``bottle`` and the ``water`` patch: a grid of flat cells without collision, each made
+  invisible (alpha 0, the tablecloth shows) when wiped.
 - **Camera** "front": in front of the platform, facing the robot, looking down at the table
   (pose in `ur5_table.camera`).
 """
@@ -48,6 +49,8 @@ __all__ = [
     "DH",
     "FINGER_CLOSED",
     "FINGER_OPEN",
+    "FLEX_GRID",
+    "FLEX_RADIUS",
     "GRIP_FORCE",
     "SWITCH_POS",
     "SWITCH_TOP",
@@ -78,6 +81,9 @@ TABLECLOTHS: dict[str, tuple[float, float, float]] = {
     "brown": (0.56, 0.41, 0.29),
 }
 TOWEL_KINDS = ("articulated", "flex")
+FLEX_GRID = (9, 8)  # vertices along x and y of the flex towel (the smallest that drapes and
+# can be pinched: docs/results/ur5_table/physics.md, "The deformable towel")
+FLEX_RADIUS = 0.003  # m: its vertices' and triangles' collision radius (a 6 mm thick cloth)
 
 PALM_LENGTH = 0.05  # flange -> finger roots (m)
 FINGER_HALF = (0.011, 0.005, 0.03)  # finger box half sizes (x, y across the jaws, z)
@@ -190,12 +196,20 @@ def _towel_articulated(colour: str) -> str:
 
 
 def _towel_flex() -> str:
-    # measurement only: a flex grid of the same footprint (15 × 14 cm)
+    # the rigid towel's footprint (15 x 14 cm), FLEX_GRID vertices of 3 mm radius with
+    # inextensible edges; no bending stiffness: it drapes (`ur5_table.cloth`)
+    nx, ny = FLEX_GRID
     return (
-        '<flexcomp name="towel" type="grid" count="9 8 1" spacing="0.01875 0.02 0.02" '
-        'pos="0.5 0 0.004" radius="0.003" dim="2" mass="0.06" rgba="0.85 0.30 0.35 1">'
+        f'<flexcomp name="towel" type="grid" count="{nx} {ny} 1" '
+        f'spacing="{0.15 / (nx - 1):.5f} {0.14 / (ny - 1):.5f} 0.02" pos="0.5 0 {FLEX_RADIUS}" '
+        f'radius="{FLEX_RADIUS}" dim="2" mass="0.06" rgba="0.85 0.30 0.35 1">'
         '<edge equality="true" damping="0.001"/>'
-        '<contact condim="3" selfcollide="none" contype="1" conaffinity="3"/></flexcomp>'
+        # contacts stiffer than MuJoCo's default (10 ms, not 20): with the default the 0.8 g
+        # vertices squeezed between the pads chatter (a hanging cloth never came to rest on one
+        # of four pinches), and softer ones let a shaken cloth slip out and fall through the
+        # tablecloth (4 of 5 pinches, measured, 2026-12-24)
+        '<contact condim="3" friction="1.0 0.01 0.0001" solref="0.01 1" '
+        'selfcollide="none" contype="1" conaffinity="3"/></flexcomp>'
     )
 
 
@@ -318,7 +332,8 @@ def build_mjcf(
         tablecloth: RGB in [0, 1] of the cloth on the table (changed at run time through the
             material "tablecloth").
         timestep: physics timestep in seconds.
-        towel: "articulated" (the world's towel) or "flex" (a MuJoCo flex grid, for measuring).
+        towel: "articulated" (rigid strips on hinges, a raised fold) or "flex" (a deformable
+            MuJoCo flex cloth, `ur5_table.cloth`).
         shadows: let the main light cast shadows (render cost).
         offsamples: multisample anti-aliasing samples of offscreen frames.
 

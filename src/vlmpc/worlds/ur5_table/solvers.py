@@ -43,12 +43,20 @@ XY_TOL = 0.018  # per axis, so that sign steps stopping in a 1.5 cm dead zone ad
 Z_TOL = 0.018
 HOVER_Z = 0.10
 GRASP_Z = {"towel": 0.015, "banana": 0.015}
+# the flex towel lies flat: the jaws close with the fingertips 2 mm above the table, so the tool
+# goes to the workspace floor and closes only there (a cloth closed on from 2 cm up stays put)
+FLEX_GRASP_Z = 0.012
+FLEX_CLOSE_TOL = 0.004
 LIFT_TCP = 0.15
 CARRY_Z = 0.13
 RELEASE_Z = 0.09
 WIPE_CARRY_Z = 0.10
 WIPE_Z = 0.015
 WIPE_OVERSHOOT = 0.03  # m past the wet cell aimed at
+# the flex towel, pinched in its middle, lies on the table from 1 cm before the jaws to 3.5 cm
+# past them (+x): the jaws go this far before the nearest wet row
+FLEX_WIPE_LEAD = -0.005
+FLEX_AT_END = 0.005  # m: at a row's end, the sweep turns
 PRESS_HOVER = SWITCH_TOP + 0.05
 PRESS_Z = SWITCH_TOP + TCP_ABOVE_TIPS - 0.03  # 3 cm down: past the latch, and beyond the dead zone
 BOTTLE_CLEARANCE = 0.13
@@ -128,8 +136,8 @@ def _off(a: np.ndarray, b: np.ndarray) -> float:
     return float(np.max(np.abs(np.asarray(a)[:2] - np.asarray(b)[:2])))
 
 
-def _grasp(ee: np.ndarray, obj: np.ndarray, name: str, grip_open: bool) -> Plan:
-    z = GRASP_Z[name]
+def _grasp(ee: np.ndarray, obj: np.ndarray, name: str, grip_open: bool, flex: bool = False) -> Plan:
+    z, z_tol = (FLEX_GRASP_Z, FLEX_CLOSE_TOL) if flex else (GRASP_Z[name], Z_TOL)
     if not grip_open:  # closed on nothing: reopen, rising clear first
         return Plan(
             _at(ee, max(float(ee[2]), z + 0.04)), 0, name, False, f"reopen over {name}", False
@@ -137,25 +145,29 @@ def _grasp(ee: np.ndarray, obj: np.ndarray, name: str, grip_open: bool) -> Plan:
     dxy = _off(ee, obj)
     if dxy > 0.04:
         return Plan(_at(obj, HOVER_Z), 0, name, False, f"above the {name}", False)
-    if dxy > XY_TOL or abs(float(ee[2]) - z) > Z_TOL:
+    if dxy > XY_TOL or abs(float(ee[2]) - z) > z_tol:
         return Plan(_at(obj, z), 0, name, False, f"down to the {name}", False)
     return Plan(_at(obj, z), 1, name, False, f"close on the {name}", False)
 
 
-def plan(task: str, positions: dict[str, np.ndarray], table: TableState) -> Plan:
+def plan(
+    task: str, positions: dict[str, np.ndarray], table: TableState, towel: str = "articulated"
+) -> Plan:
     """The scripted solver's waypoint for ``task`` in the world's current state.
 
     Args:
         positions: world positions (3,) of the objects, "switch" and "end_effector"
             (`UR5TableEnv.positions`).
         table: the task state (held object, jaws, lamp, wiped cells).
+        towel: the scene's towel kind (`scene.TOWEL_KINDS`): the flex one is grasped lower.
     """
+    flex = towel == "flex"
     pos = positions
     ee = pos["end_effector"]
     held = table.attached >= 0
     if task == "grasp_towel":
         if not held:
-            return _grasp(ee, pos["towel"], "towel", table.grip_open)
+            return _grasp(ee, pos["towel"], "towel", table.grip_open, flex)
         return Plan(_at(ee, LIFT_TCP), 1, "towel", False, "lift the towel")
     if task == "put_banana":
         bowl = pos["bowl"]
@@ -187,11 +199,13 @@ def plan(task: str, positions: dict[str, np.ndarray], table: TableState) -> Plan
             return Plan(_at(via, z), 1, "switch", True, "above the switch")
         return Plan(_at(s, PRESS_Z), 1, "switch", True, "press the switch")
     if task == "wipe_water":
-        return _wipe_plan(table, pos, ee, held)
+        return _wipe_plan(table, pos, ee, held, flex)
     raise ValueError(f"unknown ur5_table task {task!r}")
 
 
-def _wipe_plan(table: TableState, pos: dict[str, np.ndarray], ee: np.ndarray, held: bool) -> Plan:
+def _wipe_plan(
+    table: TableState, pos: dict[str, np.ndarray], ee: np.ndarray, held: bool, flex: bool
+) -> Plan:
     bottle = pos["bottle"][:2]
 
     def travel(goal_xy: np.ndarray, z: float) -> np.ndarray:
@@ -200,7 +214,7 @@ def _wipe_plan(table: TableState, pos: dict[str, np.ndarray], ee: np.ndarray, he
         return _at(_detour(ee[:2], goal_xy, bottle, BOTTLE_CLEARANCE), z)
 
     if not held:
-        p = _grasp(ee, pos["towel"], "towel", table.grip_open)
+        p = _grasp(ee, pos["towel"], "towel", table.grip_open, flex)
         if p.label.startswith("above"):
             p.next = travel(p.next[:2], HOVER_Z)
         return p
@@ -216,6 +230,8 @@ def _wipe_plan(table: TableState, pos: dict[str, np.ndarray], ee: np.ndarray, he
         idx = np.flatnonzero(left)
         offsets = np.stack([idx // WATER_GRID, idx % WATER_GRID], axis=1) - (WATER_GRID - 1) / 2
         cells = w + offsets * WATER_CELL  # (K, 2) centres of the wet cells
+        if flex:
+            return _flex_wipe(cells, ee)
         lo, hi = float(cells[:, 1].min()), float(cells[:, 1].max())
         y = hi + WIPE_OVERSHOOT if hi - ee[1] >= ee[1] - lo else lo - WIPE_OVERSHOOT
         target = np.array([float(cells[:, 0].mean()), y])
@@ -224,6 +240,18 @@ def _wipe_plan(table: TableState, pos: dict[str, np.ndarray], ee: np.ndarray, he
         return Plan(_at(ee, WIPE_CARRY_Z), 1, "water", True, "lift the towel")
     edge = np.array([w[0] - h - 0.02, w[1]])
     return Plan(travel(edge, WIPE_CARRY_Z), 1, "water", True, "carry the towel to the water")
+
+
+def _flex_wipe(cells: np.ndarray, ee: np.ndarray) -> Plan:
+    """The wipe's waypoint for the flex towel, which wipes a band 4 cm wide behind the jaws:
+    row by row from the robot's side; along a row to the nearer of the points ``WIPE_OVERSHOOT``
+    past its wet ends, and from there to the other (``cells``: (K, 2) wet cell centres)."""
+    x = float(cells[:, 0].min())
+    row = cells[cells[:, 0] <= x + WATER_CELL / 2]
+    ends = (float(row[:, 1].min()) - WIPE_OVERSHOOT, float(row[:, 1].max()) + WIPE_OVERSHOOT)
+    near, far = sorted(ends, key=lambda y: abs(y - float(ee[1])))
+    y = far if abs(near - float(ee[1])) <= FLEX_AT_END else near
+    return Plan(_at(np.array([x + FLEX_WIPE_LEAD, y]), WIPE_Z), 1, "water", True, "wipe")
 
 
 class ScriptedSolver:

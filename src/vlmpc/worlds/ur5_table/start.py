@@ -14,6 +14,7 @@ from dataclasses import dataclass
 import mujoco as mj
 import numpy as np
 
+from vlmpc.worlds.ur5_table.cloth import place_cloth
 from vlmpc.worlds.ur5_table.kinematics import DlsIK
 from vlmpc.worlds.ur5_table.mechanics import robot_touches_object
 from vlmpc.worlds.ur5_table.parts import Parts, show_lamp, show_wiped
@@ -77,6 +78,9 @@ def place(
     for name, (x, y, yaw) in start.poses.items():
         if name == "water":
             m.body("water").pos[:2] = (x, y)
+            continue
+        if name == "towel" and parts.contacts.cloth is not None:
+            place_cloth(d, parts.contacts.cloth, float(x), float(y), float(yaw))
             continue
         qa, _ = parts.free[name]
         d.qpos[qa : qa + 3] = (x, y, m.body(name).pos[2])

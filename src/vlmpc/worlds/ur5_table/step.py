@@ -124,7 +124,7 @@ def advance(
     if bad or not (np.isfinite(d.qpos).all() and np.isfinite(d.qvel).all()):
         return None
     mj.mj_forward(m, d)
-    table.attached = held_object(m, d, parts.contacts)
+    table.attached = held_object(m, d, parts.contacts, table.grip_open)
     return Motion(target=target, ik_error=err)
 
 

@@ -10,7 +10,8 @@ count as motion; a held towel in the hand's frame: still in the jaws, however th
 a banana still falling into the bowl or a bottle toppling after a knock is no success.
 
 - ``grasp_towel``: both finger pads press on the towel (`mechanics.held_object`), no towel geom
-  touches the table and the fold is at least ``tasks.LIFT_HEIGHT`` above it.
+  touches the table and the fold (the flex towel: its highest vertex, where the jaws pinch it)
+  is at least ``tasks.LIFT_HEIGHT`` above it.
 - ``put_banana``: the bowl is upright (axis within ``BOWL_MAX_TILT_DEG``), the banana's centre
   lies inside it (in the bowl's frame: within ``BOWL_INNER_RADIUS`` − 1.5 cm of its axis, above
   the bottom and below the rim), no gripper geom touches the banana (released; the jaws may be
@@ -26,6 +27,7 @@ from __future__ import annotations
 import mujoco as mj
 import numpy as np
 
+from vlmpc.worlds.ur5_table.cloth import cloth_height, cloth_parts, vertices
 from vlmpc.worlds.ur5_table.mechanics import GRASPABLE, gripper_touches, touches_table
 from vlmpc.worlds.ur5_table.parts import Parts
 from vlmpc.worlds.ur5_table.scene import BOWL_INNER_RADIUS, BOWL_WALL_TOP
@@ -54,21 +56,30 @@ BOWL_MAX_TILT_DEG = 15.0
 # objects whose rest the goal measures in the hand's frame: held still in the jaws
 HELD_AT_GOAL: dict[str, tuple[str, ...]] = {"grasp_towel": ("towel",)}
 
-Poses = dict[str, tuple[np.ndarray, np.ndarray]]  # body -> (position (3,), quaternion (4,))
+# body -> (position (3,), quaternion (4,)); the flex towel: (vertices (V, 3), empty)
+Poses = dict[str, tuple[np.ndarray, np.ndarray]]
 
 
 def _pose(model: mj.MjModel, data: mj.MjData, body: str, in_hand: bool) -> tuple[np.ndarray, ...]:
-    """(position (3,), quaternion (4,)) of ``body`` in the world, or in the hand's frame."""
-    b = model.body(body).id
-    pos, quat = data.xpos[b].copy(), data.xquat[b].copy()
+    """(position (3,), quaternion (4,)) of ``body`` in the world, or in the hand's frame; the
+    flex towel: (its vertices (V, 3), an empty quaternion)."""
+    cloth = cloth_parts(model, body)
+    if cloth is not None:
+        pos, quat = vertices(data, cloth), np.zeros(0)
+    else:
+        b = model.body(body).id
+        pos, quat = data.xpos[b].copy(), data.xquat[b].copy()
     if not in_hand:
         return pos, quat
     h = model.body("hand").id
     rot = data.xmat[h].reshape(3, 3)
+    local = (pos - data.xpos[h]) @ rot  # rows in the hand's frame
+    if not quat.size:
+        return local, quat
     q_inv, rel = np.empty(4), np.empty(4)
     mj.mju_negQuat(q_inv, data.xquat[h])
     mj.mju_mulQuat(rel, q_inv, quat)
-    return rot.T @ (pos - data.xpos[h]), rel
+    return local, rel
 
 
 def poses(
@@ -90,6 +101,8 @@ def at_rest(
     ``in_hand``: a held object at rest in the jaws, however the arm moves)."""
     pos0, quat0 = before[body]
     pos, quat = _pose(model, data, body, in_hand)
+    if not quat.size:  # a cloth: the mean speed of its vertices
+        return float(np.linalg.norm(pos - pos0, axis=1).mean()) / dt < REST_SPEED
     speed = float(np.linalg.norm(pos - pos0)) / dt
     dot = min(1.0, abs(float(np.dot(quat, quat0))))
     spin = 2.0 * float(np.arccos(dot)) / dt
@@ -132,7 +145,8 @@ def goal_holds(
         return at_rest(m, d, before, body, dt, in_hand=body in HELD_AT_GOAL.get(task, ()))
 
     if task == "grasp_towel":
-        fold = float(d.xpos[m.body("towel").id][2])
+        cloth = parts.contacts.cloth
+        fold = float(d.xpos[m.body("towel").id][2]) if cloth is None else cloth_height(d, cloth)
         return (
             table.attached == GRASPABLE.index("towel")
             and not touches_table(m, d, parts.contacts.towel)

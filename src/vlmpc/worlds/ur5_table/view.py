@@ -4,9 +4,9 @@
 ``obs.image``):
 
 - "world" = "ur5_table", "task", "instruction", "tablecloth";
-- "positions": (3,) arrays of the task's objects ("towel" = its fold, "water" = the
-  patch centre), "switch" and "bulb" (lamp), "end_effector" (the tcp), "tool_target" (the
-  commanded tcp) and the scripted solver's "subgoal_next";
+- "positions": (3,) arrays of the task's objects ("towel" = its fold, the flex towel's
+  centroid; "water" = the patch centre), "switch" and "bulb" (lamp), "end_effector" (the tcp),
+  "tool_target" (the commanded tcp) and the scripted solver's "subgoal_next";
 - "subgoal_object" (the entity boxed as s_t), "subgoal_grip" (0 open, 1 closed),
   "subgoal_fixed" (the sub-goal entity is a place: bowl, water, switch), "subgoal_final" (the
   task's last stage, after the grasp: φ_D of the oracle weighs the goal image only then),
@@ -40,6 +40,7 @@ class TableView(Protocol):
     instruction: str
     tablecloth: str
     objects: tuple[str, ...]
+    towel: str
     with_boxes: bool
     failed: bool
 
@@ -58,7 +59,8 @@ class TableView(Protocol):
 
 
 def geoms_by_entity(model: mj.MjModel, objects: tuple[str, ...]) -> dict[str, np.ndarray]:
-    """Geom ids per boxed entity: each object's body subtree and "end_effector" (the hand)."""
+    """Geom ids per boxed entity: each object's body subtree (a flex: its pseudo geom id) and
+    "end_effector" (the hand)."""
     parent = model.body_parentid
 
     def under(body: int, root: int) -> bool:
@@ -70,6 +72,10 @@ def geoms_by_entity(model: mj.MjModel, objects: tuple[str, ...]) -> dict[str, np
 
     out: dict[str, np.ndarray] = {}
     for name in (*objects, "end_effector"):
+        flex = mj.mj_name2id(model, mj.mjtObj.mjOBJ_FLEX, name)
+        if flex >= 0:  # the cloth: its pseudo geom id (`mujoco_env.Renderers.geom_ids`)
+            out[name] = np.array([model.ngeom + flex])
+            continue
         root = model.body("hand" if name == "end_effector" else name).id
         ids = [g for g in range(model.ngeom) if under(int(model.geom_bodyid[g]), root)]
         out[name] = np.array(ids, dtype=int)
@@ -90,7 +96,7 @@ def privileged_info(env: TableView) -> dict[str, Any]:
     """The privileged information of the env's current state (keys in the module docstring)."""
     positions = env.positions()
     table = env.table
-    p = plan(env.task, env.positions(), table)
+    p = plan(env.task, env.positions(), table, env.towel)
     positions["tool_target"] = table.tool_target.copy()
     positions["subgoal_next"] = p.next.copy()
     priv: dict[str, Any] = {
