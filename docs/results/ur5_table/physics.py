@@ -2,15 +2,17 @@
 
 Run from the repository root (CPU only):
 
-    MUJOCO_GL=egl nice -n 10 .venv/bin/python docs/results/ur5_table/physics.py rates
-    MUJOCO_GL=egl nice -n 10 .venv/bin/python docs/results/ur5_table/physics.py cost
+    MUJOCO_GL=egl nice -n 10 .venv/bin/python docs/results/ur5_table/physics.py rates [flex]
+    MUJOCO_GL=egl nice -n 10 .venv/bin/python docs/results/ur5_table/physics.py cost [flex]
     MUJOCO_GL=egl nice -n 10 .venv/bin/python docs/results/ur5_table/physics.py towel
     MUJOCO_GL=egl nice -n 10 .venv/bin/python docs/results/ur5_table/physics.py flex
     MUJOCO_GL=egl nice -n 10 .venv/bin/python docs/results/ur5_table/physics.py frames
 
 ``frames`` writes ``docs/results/ur5_table/frames/<task>_<start|grasp|success>_<64|256>.png``:
 the scripted solver's episode from seed 0 (its start, the first step a grasp holds, or for the
-lamp the first step its switch is pressed, and the success step).
+lamp the first step its switch is pressed, and the success step). ``flex`` after ``rates``,
+``cost`` or ``frames``: the two towel tasks with the deformable towel (``towel="flex"``; frames
+named ``<task>-flex_...``).
 """
 
 from __future__ import annotations
@@ -31,10 +33,14 @@ from vlmpc.worlds.ur5_table.solvers import ScriptedSolver, run_solver
 FRAMES = Path(__file__).resolve().parent / "frames"
 
 
-def rates(trials: int = 30) -> None:
+def _tasks(towel: str) -> tuple[str, ...]:
+    return TASKS if towel == "articulated" else ("grasp_towel", "wipe_water")
+
+
+def rates(towel: str = "articulated", trials: int = 30) -> None:
     """Scripted-solver success on seeds 0..trials-1 (tablecloth of trial j), render off."""
-    for task in TASKS:
-        env = UR5TableEnv(task, boxes=False)
+    for task in _tasks(towel):
+        env = UR5TableEnv(task, boxes=False, towel=towel)
         env.render_enabled = False
         t0 = time.perf_counter()
         wins, steps = 0, []
@@ -53,14 +59,14 @@ def rates(trials: int = 30) -> None:
         env.close()
 
 
-def cost(seeds: int = 3) -> None:
+def cost(towel: str = "articulated", seeds: int = 3) -> None:
     """Per control step under the solver's actions (seeds 0..seeds-1, whole episodes): physics
     (IK, 25 physics steps, contact queries, goal test), RGB frame at 64 and 256 px, and the
     privileged information (solver waypoint, segmentation boxes); least / median, ms."""
-    for task in TASKS:
+    for task in _tasks(towel):
         row = []
         for size in (64, 256):
-            env = UR5TableEnv(task, image_size=size)
+            env = UR5TableEnv(task, image_size=size, towel=towel)
             acc: dict[str, list[float]] = {"physics": [], "render": [], "privileged": []}
             for seed in range(seeds):
                 obs = env.reset(seed=seed)
@@ -167,11 +173,12 @@ def flex_pinch() -> None:
         )
 
 
-def frames(seed: int = 0) -> None:
+def frames(towel: str = "articulated", seed: int = 0) -> None:
     """The start, a grasp (lamp: the press) and the success of each task, 64 and 256 px."""
     FRAMES.mkdir(exist_ok=True)
-    for task in TASKS:
-        env = UR5TableEnv(task, image_size=64, boxes=False)
+    for task in _tasks(towel):
+        env = UR5TableEnv(task, image_size=64, boxes=False, towel=towel)
+        label = task if towel == "articulated" else f"{task}-{towel}"
         obs = env.reset(seed=seed)
         shots = {"start": env.get_state()}
         solver = ScriptedSolver(task)
@@ -187,7 +194,7 @@ def frames(seed: int = 0) -> None:
         for name, state in shots.items():
             env.set_state(state)
             for size in (64, 256):
-                path = FRAMES / f"{task}_{name}_{size}.png"
+                path = FRAMES / f"{label}_{name}_{size}.png"
                 Image.fromarray(env.render(size)).save(path, optimize=True)
         print(f"{task}: {', '.join(shots)} -> {FRAMES}", flush=True)
         env.close()
@@ -195,5 +202,9 @@ def frames(seed: int = 0) -> None:
 
 if __name__ == "__main__":
     what = sys.argv[1] if len(sys.argv) > 1 else "rates"
-    jobs = {"rates": rates, "cost": cost, "towel": towel, "flex": flex_pinch, "frames": frames}
-    jobs[what]()
+    kind = sys.argv[2] if len(sys.argv) > 2 else "articulated"
+    jobs = {"rates": rates, "cost": cost, "frames": frames}
+    if what in jobs:
+        jobs[what](kind)
+    else:
+        {"towel": towel, "flex": flex_pinch}[what]()

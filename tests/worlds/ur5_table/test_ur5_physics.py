@@ -63,7 +63,9 @@ def test_every_robot_geom_collides_with_the_world_never_with_itself(task):
         if g not in robot and model.geom_contype[g] and not model.geom(g).name.startswith("water")
     ]
     assert (model.geom_conaffinity[solid] & 2).all()  # table and every object meet the robot
-    assert model.neq == 0  # no weld or any other equality: nothing is attached
+    # no weld, connect or joint equality: nothing is attached (the flex towel's edges are the
+    # cloth's own constraints)
+    assert (model.eq_type == mj.mjtEq.mjEQ_FLEX).all()
 
 
 def test_the_gripper_has_a_robotiq_2f85_stroke_and_force():
@@ -103,6 +105,7 @@ def test_every_link_meets_a_bottle_in_its_way(link):
     pairs = {
         frozenset((env.model.geom(int(c.geom1)).name, env.model.geom(int(c.geom2)).name))
         for c in env.data.contact[: env.data.ncon]
+        if c.geom1 >= 0 and c.geom2 >= 0  # not the cloth's contacts
     }
     assert frozenset((link, "bottle_body")) in pairs
     env.close()

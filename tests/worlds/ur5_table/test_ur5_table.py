@@ -258,8 +258,7 @@ def test_set_state_checks_the_shape(envs):
 def test_nan_state_ends_the_episode_as_a_failure(envs):
     env = envs["grasp_towel"]
     env.reset(seed=0)
-    va = env.model.joint("towel").dofadr[0]
-    env.data.qvel[va] = np.nan
+    env.data.qvel[env._parts.contacts.cloth.dof[0, 0]] = np.nan  # a vertex of the cloth
     out = env.step(np.array([0.0, 0.0, 0.0, 1.0]))
     assert out.info["unstable"] and out.info["done"] and not out.success
     assert np.isfinite(out.observation.state).all()

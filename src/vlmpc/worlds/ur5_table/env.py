@@ -105,8 +105,9 @@ class UR5TableEnv(MujocoEnv):
         timestep, substeps: physics settings (a control step lasts timestep · substeps).
         shadows, offsamples: render settings (see `docs/results/ur5_table` for their cost).
         arm: an arm model file in place of the built-in UR5 (`ur5_table.arm_model`), or None.
-        towel: "articulated" (rigid strips, a raised fold) or "flex" (a deformable cloth,
-            `ur5_table.cloth`); in the tasks with a towel only.
+        towel: "flex" (the world's towel: a deformable cloth, `ur5_table.cloth`) or
+            "articulated" (rigid strips on hinges with a raised fold, the towel before
+            2026-12-24); in the tasks with a towel only.
     """
 
     action_space = TOOL_SPACE
@@ -124,7 +125,7 @@ class UR5TableEnv(MujocoEnv):
         shadows: bool = False,
         offsamples: int = 0,
         arm: ArmModel | None = None,
-        towel: str = "articulated",
+        towel: str = "flex",
     ) -> None:
         self.task = check_task(task)
         if not 32 <= image_size <= 512:

@@ -321,7 +321,7 @@ def build_mjcf(
     objects: tuple[str, ...],
     tablecloth: tuple[float, float, float],
     timestep: float = 0.004,
-    towel: str = "articulated",
+    towel: str = "flex",
     shadows: bool = False,
     offsamples: int = 0,
 ) -> str:
@@ -332,8 +332,9 @@ def build_mjcf(
         tablecloth: RGB in [0, 1] of the cloth on the table (changed at run time through the
             material "tablecloth").
         timestep: physics timestep in seconds.
-        towel: "articulated" (rigid strips on hinges, a raised fold) or "flex" (a deformable
-            MuJoCo flex cloth, `ur5_table.cloth`).
+        towel: "flex" (the world's towel: a deformable MuJoCo flex cloth, `ur5_table.cloth`)
+            or "articulated" (rigid strips on hinges, a raised fold: the towel before
+            2026-12-24).
         shadows: let the main light cast shadows (render cost).
         offsamples: multisample anti-aliasing samples of offscreen frames.
 

@@ -47,6 +47,9 @@ GRASP_Z = {"towel": 0.015, "banana": 0.015}
 # goes to the workspace floor and closes only there (a cloth closed on from 2 cm up stays put)
 FLEX_GRASP_Z = 0.012
 FLEX_CLOSE_TOL = 0.004
+# the descent aims this far below the floor (the tool stops on it), so that a follower of the
+# published waypoint with a dead zone (the oracle's 1.5 cm) goes all the way down
+FLEX_BELOW_FLOOR = 0.02
 LIFT_TCP = 0.15
 CARRY_Z = 0.13
 RELEASE_Z = 0.09
@@ -138,6 +141,7 @@ def _off(a: np.ndarray, b: np.ndarray) -> float:
 
 def _grasp(ee: np.ndarray, obj: np.ndarray, name: str, grip_open: bool, flex: bool = False) -> Plan:
     z, z_tol = (FLEX_GRASP_Z, FLEX_CLOSE_TOL) if flex else (GRASP_Z[name], Z_TOL)
+    aim = z - FLEX_BELOW_FLOOR if flex else z
     if not grip_open:  # closed on nothing: reopen, rising clear first
         return Plan(
             _at(ee, max(float(ee[2]), z + 0.04)), 0, name, False, f"reopen over {name}", False
@@ -146,8 +150,8 @@ def _grasp(ee: np.ndarray, obj: np.ndarray, name: str, grip_open: bool, flex: bo
     if dxy > 0.04:
         return Plan(_at(obj, HOVER_Z), 0, name, False, f"above the {name}", False)
     if dxy > XY_TOL or abs(float(ee[2]) - z) > z_tol:
-        return Plan(_at(obj, z), 0, name, False, f"down to the {name}", False)
-    return Plan(_at(obj, z), 1, name, False, f"close on the {name}", False)
+        return Plan(_at(obj, aim), 0, name, False, f"down to the {name}", False)
+    return Plan(_at(obj, aim), 1, name, False, f"close on the {name}", False)
 
 
 def plan(
