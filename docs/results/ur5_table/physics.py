@@ -2,17 +2,18 @@
 
 Run from the repository root (CPU only):
 
-    MUJOCO_GL=egl nice -n 10 .venv/bin/python docs/results/ur5_table/physics.py rates [flex]
-    MUJOCO_GL=egl nice -n 10 .venv/bin/python docs/results/ur5_table/physics.py cost [flex]
+    MUJOCO_GL=egl nice -n 10 .venv/bin/python docs/results/ur5_table/physics.py rates [articulated]
+    MUJOCO_GL=egl nice -n 10 .venv/bin/python docs/results/ur5_table/physics.py cost [articulated]
     MUJOCO_GL=egl nice -n 10 .venv/bin/python docs/results/ur5_table/physics.py towel
     MUJOCO_GL=egl nice -n 10 .venv/bin/python docs/results/ur5_table/physics.py flex
     MUJOCO_GL=egl nice -n 10 .venv/bin/python docs/results/ur5_table/physics.py frames
 
 ``frames`` writes ``docs/results/ur5_table/frames/<task>_<start|grasp|success>_<64|256>.png``:
 the scripted solver's episode from seed 0 (its start, the first step a grasp holds, or for the
-lamp the first step its switch is pressed, and the success step). ``flex`` after ``rates``,
-``cost`` or ``frames``: the two towel tasks with the deformable towel (``towel="flex"``; frames
-named ``<task>-flex_...``).
+lamp the first step its switch is pressed, and the success step). The world's towel is the
+deformable cloth (``towel="flex"``); ``articulated`` after ``rates``, ``cost`` or ``frames``
+measures the two towel tasks with the rigid towel of before 2026-12-24 (frames named
+``<task>-articulated_...``).
 """
 
 from __future__ import annotations
@@ -34,10 +35,10 @@ FRAMES = Path(__file__).resolve().parent / "frames"
 
 
 def _tasks(towel: str) -> tuple[str, ...]:
-    return TASKS if towel == "articulated" else ("grasp_towel", "wipe_water")
+    return TASKS if towel == "flex" else ("grasp_towel", "wipe_water")
 
 
-def rates(towel: str = "articulated", trials: int = 30) -> None:
+def rates(towel: str = "flex", trials: int = 30) -> None:
     """Scripted-solver success on seeds 0..trials-1 (tablecloth of trial j), render off."""
     for task in _tasks(towel):
         env = UR5TableEnv(task, boxes=False, towel=towel)
@@ -59,7 +60,7 @@ def rates(towel: str = "articulated", trials: int = 30) -> None:
         env.close()
 
 
-def cost(towel: str = "articulated", seeds: int = 3) -> None:
+def cost(towel: str = "flex", seeds: int = 3) -> None:
     """Per control step under the solver's actions (seeds 0..seeds-1, whole episodes): physics
     (IK, 25 physics steps, contact queries, goal test), RGB frame at 64 and 256 px, and the
     privileged information (solver waypoint, segmentation boxes); least / median, ms."""
@@ -173,12 +174,12 @@ def flex_pinch() -> None:
         )
 
 
-def frames(towel: str = "articulated", seed: int = 0) -> None:
+def frames(towel: str = "flex", seed: int = 0) -> None:
     """The start, a grasp (lamp: the press) and the success of each task, 64 and 256 px."""
     FRAMES.mkdir(exist_ok=True)
     for task in _tasks(towel):
         env = UR5TableEnv(task, image_size=64, boxes=False, towel=towel)
-        label = task if towel == "articulated" else f"{task}-{towel}"
+        label = task if towel == "flex" else f"{task}-{towel}"
         obs = env.reset(seed=seed)
         shots = {"start": env.get_state()}
         solver = ScriptedSolver(task)
@@ -202,7 +203,7 @@ def frames(towel: str = "articulated", seed: int = 0) -> None:
 
 if __name__ == "__main__":
     what = sys.argv[1] if len(sys.argv) > 1 else "rates"
-    kind = sys.argv[2] if len(sys.argv) > 2 else "articulated"
+    kind = sys.argv[2] if len(sys.argv) > 2 else "flex"
     jobs = {"rates": rates, "cost": cost, "frames": frames}
     if what in jobs:
         jobs[what](kind)
