@@ -59,7 +59,9 @@ WIPE_OVERSHOOT = 0.03  # m past the wet cell aimed at
 # the flex towel, pinched in its middle, lies on the table from 1 cm before the jaws to 3.5 cm
 # past them (+x): the jaws go this far before the nearest wet row
 FLEX_WIPE_LEAD = -0.005
-FLEX_AT_END = 0.005  # m: at a row's end, the sweep turns
+# m: at a row's end the sweep turns; above the oracle's 1.5 cm dead zone, whose sign steps
+# stop short of the end (at 5 mm its direction alone stalled in 8 of 10 wipes)
+FLEX_AT_END = 0.016
 PRESS_HOVER = SWITCH_TOP + 0.05
 PRESS_Z = SWITCH_TOP + TCP_ABOVE_TIPS - 0.03  # 3 cm down: past the latch, and beyond the dead zone
 BOTTLE_CLEARANCE = 0.13
