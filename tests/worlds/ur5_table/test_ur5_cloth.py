@@ -13,7 +13,7 @@ import pytest
 from vlmpc.worlds.ur5_table.cloth import cloth_height, vertices
 from vlmpc.worlds.ur5_table.env import UR5TableEnv
 from vlmpc.worlds.ur5_table.scene import FLEX_GRID, TABLECLOTHS, TCP_ABOVE_TIPS, build_mjcf
-from vlmpc.worlds.ur5_table.solvers import ScriptedSolver, run_solver
+from vlmpc.worlds.ur5_table.solvers import run_solver
 from vlmpc.worlds.ur5_table.view import geoms_by_entity
 
 CLOSED_STILL = np.array([0.0, 0.0, 0.0, -1.0])
@@ -38,6 +38,15 @@ def _pinch_and_lift(env: UR5TableEnv, tips_above_table: float) -> None:
     for _ in range(2):
         env.step(CLOSED_STILL)
     _move_to(env, np.array([towel[0], towel[1], 0.17]), -1.0, steps=10)
+
+
+def _pinched(task: str) -> UR5TableEnv:
+    """The env of ``task`` from seed 0 with its cloth pinched at the table and lifted."""
+    env = _env(task)
+    env.reset(seed=0)
+    _pinch_and_lift(env, 0.002)
+    assert env.held() == "towel"
+    return env
 
 
 def test_the_flex_towel_is_a_cloth_of_vertices_with_no_weld():
@@ -78,10 +87,7 @@ def test_the_cloth_is_boxed_from_its_own_pixels():
 
 
 def test_jaws_closed_at_the_table_pinch_and_lift_the_cloth():
-    env = _env("grasp_towel")
-    env.reset(seed=0)
-    _pinch_and_lift(env, 0.002)
-    assert env.held() == "towel"
+    env = _pinched("grasp_towel")
     cloth = env._parts.contacts.cloth
     assert cloth_height(env.data, cloth) > 0.12
     assert vertices(env.data, cloth)[:, 2].min() > 0.02  # hanging clear of the table
@@ -98,9 +104,7 @@ def test_jaws_closed_two_centimetres_up_leave_the_cloth_on_the_table():
 
 
 def test_a_swinging_cloth_is_no_success_until_it_hangs_still():
-    env = _env("grasp_towel")
-    env.reset(seed=0)
-    _pinch_and_lift(env, 0.002)
+    env = _pinched("grasp_towel")
     for _ in range(30):  # let it come to rest: success
         if env.step(CLOSED_STILL).success:
             break
@@ -113,14 +117,7 @@ def test_a_swinging_cloth_is_no_success_until_it_hangs_still():
 
 
 def test_the_cloth_wipes_what_it_is_dragged_over_not_what_it_passes_above():
-    env = _env("wipe_water")
-    obs = env.reset(seed=0)
-    solver = ScriptedSolver("wipe_water")
-    for _ in range(40):  # grasp and lift the towel
-        obs = env.step(solver.act(obs)).observation
-        if env.held() == "towel" and env.positions()["end_effector"][2] > 0.09:
-            break
-    assert env.held() == "towel"
+    env = _pinched("wipe_water")
     water = env.positions()["water"]
     for dy in (-0.06, 0.06, -0.06):  # 12 cm up: the hanging cloth clears the table
         _move_to(env, np.array([water[0] - 0.03, water[1] + dy, 0.17]), -1.0, steps=6)
