@@ -24,7 +24,13 @@ import numpy as np
 
 from vlmpc.types import Observation, Privileged
 
-__all__ = ["MujocoEnv", "Renderers"]
+__all__ = ["MujocoEnv", "Renderers", "flex_geom_id"]
+
+
+def flex_geom_id(model: mj.MjModel, flex: Any) -> Any:
+    """The pseudo geom id of flex ``flex`` (an id or an array of ids): ``model.ngeom + flex``,
+    so that contacts and segmentation pixels of a flex (a cloth) read like a geom's."""
+    return model.ngeom + flex
 
 
 class Renderers:
@@ -52,12 +58,14 @@ class Renderers:
 
     def geom_ids(self, data: mj.MjData, camera: str, height: int, width: int) -> np.ndarray:
         """(height, width) geom id of every pixel of ``camera``'s frame, −1 where none is seen;
-        a flex's pixels have the pseudo geom id ``ngeom + flex id``."""
+        a flex's pixels have its pseudo geom id (`flex_geom_id`)."""
         r = self._get(height, width, True)
         r.update_scene(data, camera)
         seg = r.render()
         kind = seg[..., 1]
-        flex = np.where(kind == int(mj.mjtObj.mjOBJ_FLEX), self.model.ngeom + seg[..., 0], -1)
+        flex = np.where(
+            kind == int(mj.mjtObj.mjOBJ_FLEX), flex_geom_id(self.model, seg[..., 0]), -1
+        )
         return np.where(kind == int(mj.mjtObj.mjOBJ_GEOM), seg[..., 0], flex)
 
     def close(self) -> None:

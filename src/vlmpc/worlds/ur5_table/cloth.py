@@ -12,8 +12,8 @@ that the rest of the world treats "towel" like any other object:
   on every vertex (their mean speed), as a cloth has no frame to turn;
 - air drag (`add_air_drag`): a damping on every vertex, so that a hanging cloth settles;
 - contacts: MuJoCo names a flex contact's flex side by ``contact.flex`` (its geom is −1); the
-  contact queries give the flex the pseudo geom id ``model.ngeom + flex id``, and so does the
-  segmentation (`vlmpc.worlds.mujoco_env.Renderers.geom_ids`);
+  contact queries give the flex its pseudo geom id (`vlmpc.worlds.mujoco_env.flex_geom_id`),
+  and so does the segmentation (`Renderers.geom_ids`);
 - wiping (`cloth_pressed_cells`): a cell is wiped when a contact of a cloth triangle with the
   tablecloth carries at least ``FLEX_WIPE_FORCE`` and the triangle's vertices slide at
   ``WIPE_SPEED`` or more along the table, the cell's centre within ``FLEX_WIPE_REACH`` of the
@@ -58,7 +58,6 @@ class Cloth:
 
     Attributes:
         flex: the flex id.
-        pseudo_geom: ``model.ngeom + flex``: the id contacts and segmentation give the cloth.
         qpos: (V, 3) qpos addresses of each vertex's x, y, z slides.
         dof: (V, 3) their dof addresses.
         rest: (V, 3) the vertices' positions at zero slide (the grid as built).
@@ -66,7 +65,6 @@ class Cloth:
     """
 
     flex: int
-    pseudo_geom: int
     qpos: np.ndarray
     dof: np.ndarray
     rest: np.ndarray
@@ -84,14 +82,12 @@ def cloth_parts(model: mj.MjModel, name: str = "towel") -> Cloth | None:
     joints = np.stack([m.body_jntadr[b] + np.arange(3) for b in bodies])  # (V, 3)
     if not all(m.body_jntnum[b] == 3 for b in bodies):
         raise ValueError(f"flex {name!r}: each vertex body must have three slide joints")
-    e0, en = int(m.flex_elemadr[fid]), int(m.flex_elemnum[fid])
+    en = int(m.flex_elemnum[fid])
     dim = int(m.flex_dim[fid])
     data0 = int(m.flex_elemdataadr[fid])
     elements = m.flex_elem[data0 : data0 + en * (dim + 1)].reshape(en, dim + 1)
-    del e0
     return Cloth(
         flex=fid,
-        pseudo_geom=int(m.ngeom) + fid,
         qpos=m.jnt_qposadr[joints],
         dof=m.jnt_dofadr[joints],
         rest=m.body_pos[bodies].copy(),

@@ -23,6 +23,7 @@ from dataclasses import dataclass
 import mujoco as mj
 import numpy as np
 
+from vlmpc.worlds.mujoco_env import flex_geom_id
 from vlmpc.worlds.ur5_table.cloth import WIPE_SPEED, Cloth, cloth_parts, cloth_pressed_cells
 
 __all__ = [
@@ -93,7 +94,7 @@ def _object_geoms(model: mj.MjModel, name: str) -> np.ndarray:
     """Geom ids of object ``name``: its body subtree, or a flex's pseudo geom id."""
     fid = mj.mj_name2id(model, mj.mjtObj.mjOBJ_FLEX, name)
     if fid >= 0:
-        return np.array([model.ngeom + fid])
+        return np.array([flex_geom_id(model, fid)])
     return _subtree(model, model.body(name).id)
 
 
@@ -114,13 +115,13 @@ def contact_parts(model: mj.MjModel, objects: tuple[str, ...]) -> ContactParts:
 
 
 def _contacts(model: mj.MjModel, data: mj.MjData) -> list[tuple[int, int, float]]:
-    """(geom1, geom2, normal force N) of every active contact; a flex side (the cloth) has the
-    pseudo geom id ``model.ngeom + flex id`` (`ur5_table.cloth`)."""
+    """(geom1, geom2, normal force N) of every active contact; a flex side (the cloth) has its
+    pseudo geom id (`vlmpc.worlds.mujoco_env.flex_geom_id`)."""
     n = data.ncon
     if n == 0:
         return []
     con = data.contact
-    geom = np.where(con.geom[:n] >= 0, con.geom[:n], model.ngeom + con.flex[:n])  # (n, 2)
+    geom = np.where(con.geom[:n] >= 0, con.geom[:n], flex_geom_id(model, con.flex[:n]))  # (n, 2)
     out = []
     force = np.zeros(6)
     for i in np.flatnonzero(con.efc_address[:n] >= 0):
@@ -166,7 +167,7 @@ def _squeeze(model: mj.MjModel, data: mj.MjData, pad: int, target: int) -> float
     if n == 0:
         return 0.0
     con = data.contact
-    geom = np.where(con.geom[:n] >= 0, con.geom[:n], model.ngeom + con.flex[:n])
+    geom = np.where(con.geom[:n] >= 0, con.geom[:n], flex_geom_id(model, con.flex[:n]))
     jaw = data.geom_xmat[pad].reshape(3, 3)[:, 1]  # the pad's y: the closing axis
     total, force = 0.0, np.zeros(6)
     for i in np.flatnonzero(((geom == pad) | (geom == target)).sum(axis=1) == 2):

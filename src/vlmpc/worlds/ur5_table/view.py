@@ -27,6 +27,7 @@ import mujoco as mj
 import numpy as np
 
 from vlmpc.types import Box
+from vlmpc.worlds.mujoco_env import flex_geom_id
 from vlmpc.worlds.ur5_table.solvers import plan
 from vlmpc.worlds.ur5_table.table_state import TableState
 
@@ -74,7 +75,7 @@ def geoms_by_entity(model: mj.MjModel, objects: tuple[str, ...]) -> dict[str, np
     for name in (*objects, "end_effector"):
         flex = mj.mj_name2id(model, mj.mjtObj.mjOBJ_FLEX, name)
         if flex >= 0:  # the cloth: its pseudo geom id (`mujoco_env.Renderers.geom_ids`)
-            out[name] = np.array([model.ngeom + flex])
+            out[name] = np.array([flex_geom_id(model, flex)])
             continue
         root = model.body("hand" if name == "end_effector" else name).id
         ids = [g for g in range(model.ngeom) if under(int(model.geom_bodyid[g]), root)]
