@@ -5,7 +5,7 @@ slide joints along the world axes, so a vertex's qvel is its world velocity) joi
 triangles; it collides with the table, the objects and every robot geom, and drapes over what
 lies under it. Nothing about it attaches: the jaws hold it by friction on the folds they pinch.
 
-What the world reads of it (its frame, its height, where it presses on the table) is here, so
+What the world reads of it (its position, its height, where it presses on the table) is here, so
 that the rest of the world treats "towel" like any other object:
 
 - position (`cloth_centre`): the vertices' centroid; its rest (`success.at_rest`) is measured

@@ -114,6 +114,13 @@ def contact_parts(model: mj.MjModel, objects: tuple[str, ...]) -> ContactParts:
     )
 
 
+def _contact_geoms(model: mj.MjModel, data: mj.MjData) -> np.ndarray:
+    """(ncon, 2) the geom ids of each contact's sides, a flex side's its pseudo geom id."""
+    n = data.ncon
+    con = data.contact
+    return np.where(con.geom[:n] >= 0, con.geom[:n], flex_geom_id(model, con.flex[:n]))
+
+
 def _contacts(model: mj.MjModel, data: mj.MjData) -> list[tuple[int, int, float]]:
     """(geom1, geom2, normal force N) of every active contact; a flex side (the cloth) has its
     pseudo geom id (`vlmpc.worlds.mujoco_env.flex_geom_id`)."""
@@ -121,7 +128,7 @@ def _contacts(model: mj.MjModel, data: mj.MjData) -> list[tuple[int, int, float]
     if n == 0:
         return []
     con = data.contact
-    geom = np.where(con.geom[:n] >= 0, con.geom[:n], flex_geom_id(model, con.flex[:n]))  # (n, 2)
+    geom = _contact_geoms(model, data)
     out = []
     force = np.zeros(6)
     for i in np.flatnonzero(con.efc_address[:n] >= 0):
@@ -163,14 +170,16 @@ def held_object(
 def _squeeze(model: mj.MjModel, data: mj.MjData, pad: int, target: int) -> float:
     """Normal force (N) of ``pad`` on geom ``target`` (a pseudo geom id: the cloth) along the
     jaws' closing axis: pressing on it from the side, not resting on it from above."""
-    n = data.ncon
-    if n == 0:
+    if data.ncon == 0:
         return 0.0
     con = data.contact
-    geom = np.where(con.geom[:n] >= 0, con.geom[:n], flex_geom_id(model, con.flex[:n]))
+    geom = _contact_geoms(model, data)
     jaw = data.geom_xmat[pad].reshape(3, 3)[:, 1]  # the pad's y: the closing axis
     total, force = 0.0, np.zeros(6)
-    for i in np.flatnonzero(((geom == pad) | (geom == target)).sum(axis=1) == 2):
+    pair = ((geom[:, 0] == pad) & (geom[:, 1] == target)) | (
+        (geom[:, 0] == target) & (geom[:, 1] == pad)
+    )
+    for i in np.flatnonzero(pair):
         if con.efc_address[i] < 0:
             continue
         mj.mj_contactForce(model, data, int(i), force)
