@@ -73,6 +73,10 @@ class SamplingConfig:
             n_0 = σ·ε_0, n_τ = β·n_{τ-1} + (1 − β)·σ·ε_τ.
         sigma_rotation: σ on the ``ActionSpace``'s rotation axes only, replacing ``sigma``'s
             value there; None keeps ``sigma`` on every axis.
+        mean_candidate: the first of the N sequences is μ_t itself, without noise (the nominal
+            sequence sampling-based MPC keeps among its candidates), so the cost can choose the
+            guide's mean exactly: standing still where φ_s says "stay" once μ_sub has decayed.
+            The other N − 1 are the draws made without it. False: the paper's N draws.
     """
 
     num_samples: int = 200
@@ -84,6 +88,7 @@ class SamplingConfig:
     w_sub: float = 0.5
     ar_beta: float = 0.0
     sigma_rotation: float | None = None
+    mean_candidate: bool = False
 
     def __post_init__(self) -> None:
         _check(

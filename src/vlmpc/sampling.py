@@ -134,6 +134,7 @@ def sample_sequences(
     rng: np.random.Generator,
     ar_beta: float = 0.0,
     binarise: bool = True,
+    include_mean: bool = False,
 ) -> np.ndarray:
     """Draws S_t ~ N(μ, diag σ²) with optional AR(1) time correlation, binarised and clipped.
 
@@ -145,6 +146,8 @@ def sample_sequences(
         rng: the only source of randomness.
         ar_beta: β; noise n_0 = σ·ε_0, n_τ = β·n_{τ-1} + (1 − β)·σ·ε_τ (VP²'s form).
         binarise: snap the gripper axis to open/closed (False keeps it continuous, as VP²).
+        include_mean: sequence 0 is μ itself, noise-free (`SamplingConfig.mean_candidate`); the
+            others keep the draws they have without it.
 
     Returns:
         S_t, float64 (N, T, A), inside the bounds.
@@ -166,6 +169,8 @@ def sample_sequences(
     for t in range(1, horizon):
         noise[:, t] = ar_beta * noise[:, t - 1] + (1.0 - ar_beta) * sigma * eps[:, t]
     samples = mu[None] + noise
+    if include_mean:
+        samples[0] = mu
     if binarise:
         samples = binarise_gripper(samples, action_space)
     return np.clip(samples, action_space.low_array, action_space.high_array)
@@ -198,7 +203,15 @@ class GaussianSampler:
         """S_t (N, T, A) around μ (A,) or (T, A)."""
         c = self.config
         return sample_sequences(
-            mu, self.sigma, c.num_samples, c.horizon, self.action_space, rng, c.ar_beta, binarise
+            mu,
+            self.sigma,
+            c.num_samples,
+            c.horizon,
+            self.action_space,
+            rng,
+            c.ar_beta,
+            binarise,
+            include_mean=c.mean_candidate,
         )
 
     def distance_from_mean(self, samples: np.ndarray, mu: np.ndarray) -> np.ndarray:
