@@ -117,19 +117,31 @@ def test_gripper_is_binary_and_follows_the_mean() -> None:
     np.testing.assert_array_equal(binarise_gripper(np.array([0.2, -0.3]), WIDE), [0.2, -0.3])
 
 
-def test_mean_candidate_is_mu_and_leaves_the_other_draws_alone() -> None:
-    mu = np.array([0.4, 0.0, -0.2, 0.0, -1.0])
+def test_fixed_candidates_leave_the_other_draws_alone() -> None:
+    mu = np.array([0.4, 0.0, -0.2, 0.3, -1.0])
     sigma = np.array([0.5, 0.5, 0.5, 0.1, 0.1])
     plain = sample_sequences(mu, sigma, 8, 4, DESK, np.random.default_rng(2), ar_beta=0.5)
     nominal = sample_sequences(
-        mu, sigma, 8, 4, DESK, np.random.default_rng(2), ar_beta=0.5, include_mean=True
+        mu, sigma, 8, 4, DESK, np.random.default_rng(2), ar_beta=0.5, fixed="mean"
+    )
+    still = sample_sequences(
+        mu, sigma, 8, 4, DESK, np.random.default_rng(2), ar_beta=0.5, fixed="still"
     )
     np.testing.assert_array_equal(nominal[0], np.broadcast_to(mu, (4, 5)))
+    np.testing.assert_array_equal(still[0], np.broadcast_to([0, 0, 0, 0, -1.0], (4, 5)))
     np.testing.assert_array_equal(nominal[1:], plain[1:])
+    np.testing.assert_array_equal(still[1:], plain[1:])
     assert not np.array_equal(plain[0], nominal[0])
-    still = GaussianSampler(SamplingConfig(num_samples=3, horizon=2, mean_candidate=True), DESK)
-    first = still.sample(np.zeros(5), np.random.default_rng(0))[0]
-    np.testing.assert_array_equal(first[:, :4], np.zeros((2, 4)))  # standing still is a candidate
+    with pytest.raises(ValueError, match="fixed must be"):
+        sample_sequences(mu, sigma, 2, 1, DESK, np.random.default_rng(0), fixed="zero")
+
+
+def test_sampler_passes_the_fixed_candidate_and_config_checks_it() -> None:
+    config = SamplingConfig(num_samples=3, horizon=2, fixed_candidate="still")
+    first = GaussianSampler(config, DESK).sample(np.full(5, 0.7), np.random.default_rng(0))[0]
+    np.testing.assert_array_equal(first, np.broadcast_to([0, 0, 0, 0, 1.0], (2, 5)))
+    with pytest.raises(ValueError, match="fixed_candidate"):
+        SamplingConfig(fixed_candidate="zero")  # type: ignore[arg-type]
 
 
 def test_sampler_wires_config_and_checks_sigma_length() -> None:

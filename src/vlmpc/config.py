@@ -73,10 +73,12 @@ class SamplingConfig:
             n_0 = σ·ε_0, n_τ = β·n_{τ-1} + (1 − β)·σ·ε_τ.
         sigma_rotation: σ on the ``ActionSpace``'s rotation axes only, replacing ``sigma``'s
             value there; None keeps ``sigma`` on every axis.
-        mean_candidate: the first of the N sequences is μ_t itself, without noise (the nominal
-            sequence sampling-based MPC keeps among its candidates), so the cost can choose the
-            guide's mean exactly: standing still where φ_s says "stay" once μ_sub has decayed.
-            The other N − 1 are the draws made without it. False: the paper's N draws.
+        fixed_candidate: what the first of the N sequences is, without noise; the other N − 1
+            are the draws made without it. None: the paper's N draws. "mean": μ_t itself (the
+            nominal sequence sampling-based MPC keeps among its candidates), so the cost can
+            pick the guide's mean exactly. "still": the motion axes at 0 and the gripper at
+            μ_t's, so the hand can stand still (a held cloth hangs at rest only then) without
+            the guide prior favouring it while μ_t moves.
     """
 
     num_samples: int = 200
@@ -88,7 +90,7 @@ class SamplingConfig:
     w_sub: float = 0.5
     ar_beta: float = 0.0
     sigma_rotation: float | None = None
-    mean_candidate: bool = False
+    fixed_candidate: Literal["mean", "still"] | None = None
 
     def __post_init__(self) -> None:
         _check(
@@ -117,6 +119,12 @@ class SamplingConfig:
                 value,
             )
         _check(0.0 <= self.ar_beta < 1.0, "SamplingConfig.ar_beta (β)", "in [0, 1)", self.ar_beta)
+        _check(
+            self.fixed_candidate in (None, "mean", "still"),
+            "SamplingConfig.fixed_candidate",
+            'None, "mean" or "still"',
+            self.fixed_candidate,
+        )
 
     def sigma_for(self, action_dim: int) -> tuple[float, ...]:
         """σ per axis for an action space of ``action_dim`` axes."""

@@ -134,7 +134,7 @@ def sample_sequences(
     rng: np.random.Generator,
     ar_beta: float = 0.0,
     binarise: bool = True,
-    include_mean: bool = False,
+    fixed: str | None = None,
 ) -> np.ndarray:
     """Draws S_t ~ N(μ, diag σ²) with optional AR(1) time correlation, binarised and clipped.
 
@@ -146,9 +146,8 @@ def sample_sequences(
         rng: the only source of randomness.
         ar_beta: β; noise n_0 = σ·ε_0, n_τ = β·n_{τ-1} + (1 − β)·σ·ε_τ (VP²'s form).
         binarise: snap the gripper axis to open/closed (False keeps it continuous, as VP²).
-        include_mean: sequence 0 is μ itself, noise-free (`SamplingConfig.mean_candidate`); the
-            others keep the draws they have without it.
-
+        fixed: sequence 0 without noise (`SamplingConfig.fixed_candidate`): "mean" is μ, "still"
+            μ's gripper with every other axis 0; the others keep the draws they have without it.
     Returns:
         S_t, float64 (N, T, A), inside the bounds.
     """
@@ -169,8 +168,14 @@ def sample_sequences(
     for t in range(1, horizon):
         noise[:, t] = ar_beta * noise[:, t - 1] + (1.0 - ar_beta) * sigma * eps[:, t]
     samples = mu[None] + noise
-    if include_mean:
+    if fixed == "mean":
         samples[0] = mu
+    elif fixed == "still":
+        samples[0] = 0.0
+        if action_space.gripper is not None:
+            samples[0, :, action_space.gripper] = mu[:, action_space.gripper]
+    elif fixed is not None:
+        raise ValueError(f'fixed must be None, "mean" or "still", got {fixed!r}')
     if binarise:
         samples = binarise_gripper(samples, action_space)
     return np.clip(samples, action_space.low_array, action_space.high_array)
@@ -211,7 +216,7 @@ class GaussianSampler:
             rng,
             c.ar_beta,
             binarise,
-            include_mean=c.mean_candidate,
+            fixed=c.fixed_candidate,
         )
 
     def distance_from_mean(self, samples: np.ndarray, mu: np.ndarray) -> np.ndarray:
