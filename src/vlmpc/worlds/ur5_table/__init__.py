@@ -63,8 +63,19 @@ WALK = AR1Walk(
 # distance cannot see depth and pulled a held banana 4-14 cm off the bowl along x; language goals,
 # instances 0-4 of put_banana and grasp_towel, oracle, DMVFN-Act: λ = 0 3/10, 0.5 7/10, 1 10/10
 # (docs/results/ur5_table/tables.md).
+# A candidate that stands still (`SamplingConfig.fixed_candidate` "still"): a held cloth swings
+# while the hand moves and must hang at rest for 0.5 s, and none of the N noisy draws is still.
+# Tuning instances 0-4 of the four tasks, oracle, DMVFN-Act: none 12/20 (grasp_towel 0/5),
+# "mean" (μ_t itself) 16/20, "still" 16/20 (grasp_towel 5/5, wipe_water 5/5; put_banana 3/5
+# against 5/5 without) (docs/results/ur5_table/physics.md, "A candidate that stands still").
 PRESET = PlannerConfig(
-    sampling=SamplingConfig(num_samples=40, horizon=4, sigma=(0.5, 0.5, 0.5, 0.1), ar_beta=0.5),
+    sampling=SamplingConfig(
+        num_samples=40,
+        horizon=4,
+        sigma=(0.5, 0.5, 0.5, 0.1),
+        ar_beta=0.5,
+        fixed_candidate="still",
+    ),
     cost=CostConfig(guide_weight=1.0),
 )
 
