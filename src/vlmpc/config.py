@@ -125,6 +125,12 @@ class SamplingConfig:
             'None, "mean" or "still"',
             self.fixed_candidate,
         )
+        _check(
+            self.fixed_candidate is None or self.num_samples >= 2,
+            "SamplingConfig.num_samples (N) with a fixed_candidate",
+            "an int >= 2 (the fixed candidate would be the only one)",
+            self.num_samples,
+        )
 
     def sigma_for(self, action_dim: int) -> tuple[float, ...]:
         """σ per axis for an action space of ``action_dim`` axes."""

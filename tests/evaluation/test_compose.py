@@ -63,6 +63,11 @@ def test_the_direction_alone_and_random_sampling() -> None:
     rs = planner_config("ur5", "vlmpc-rs", world=ur5)
     assert rs.rs_drop_mu_sub and rs.cost.guide_weight == 0.0  # no pull toward μ_t
     assert planner_config("ur5", "vlmpc", world=ur5).cost.guide_weight == 1.0
+    assert planner_config("ur5", "vlmpc", world=ur5).sampling.fixed_candidate == "still"
+    alone = planner_config("ur5", "vlm-direction", world=ur5)  # its one sample is μ_VLM itself
+    assert alone.sampling.num_samples == 1 and alone.sampling.fixed_candidate is None
+    with pytest.raises(ValueError, match="with a fixed_candidate"):
+        planner_config("ur5", "vlmpc", num_samples=1, world=ur5)
     back = planner_config("ur5", "vlmpc-rs", world=ur5, overrides={"rs_drop_mu_sub": "false"})
     assert not back.rs_drop_mu_sub  # an explicit override wins
 

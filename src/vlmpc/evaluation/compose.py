@@ -62,9 +62,9 @@ def planner_config(
 ) -> PlannerConfig:
     """The planner config of a preset and method, with N, T and dotted overrides applied.
 
-    "vlm-direction" is one sample at σ = 0, w_sub = 0 and w_VLM = 1 (the VLM's direction alone,
-    a full sign step per step: at the presets' w_VLM = 0.5 it moves at half speed and flatters
-    the planner, `docs/results/synthetic/`);
+    "vlm-direction" is one sample at σ = 0, w_sub = 0 and w_VLM = 1 and no fixed candidate (the
+    VLM's direction alone, a full sign step per step: at the presets' w_VLM = 0.5 it moves at
+    half speed and flatters the planner, `docs/results/synthetic/`);
     "vlmpc-rs" samples around zero with λ = 0 (no μ_VLM, μ_sub or guide prior: the paper's
     random sampling). "vp2-mppi" takes N and T from the preset and VP²'s σ, β, γ and weights
     (`preset("vp2")`); its σ is per RoboDesk axis, so a world with another ``action_dim`` gets
@@ -91,7 +91,9 @@ def planner_config(
     if horizon is not None:
         sampling = replace(sampling, horizon=horizon)
     if method == "vlm-direction":  # the direction alone: one sample, exactly w_VLM·μ_VLM
-        sampling = replace(sampling, num_samples=1, sigma=(0.0,), w_sub=0.0, w_vlm=1.0)
+        sampling = replace(
+            sampling, num_samples=1, sigma=(0.0,), w_sub=0.0, w_vlm=1.0, fixed_candidate=None
+        )
     if method == "vlmpc-rs":  # random sampling: no μ_VLM, no μ_sub, no pull toward μ_t
         base = replace(base, rs_drop_mu_sub=True, cost=replace(base.cost, guide_weight=0.0))
     if world is not None and world.tracker is not None:
