@@ -140,6 +140,22 @@ def test_pixel_weight_cap_keeps_the_knowledge_cost(
         PlannerConfig(pixel_weight_cap=-0.1)
 
 
+def test_the_still_candidate_is_chosen_when_the_goal_is_reached() -> None:
+    env = ToyPointEnv()
+    obs = env.reset(state=np.array([0.5, 0.5, 0.5, 0.5, np.nan, np.nan]))  # agent on the goal
+    task = env.goal_task()
+    moved = []
+    for fixed in (None, "still"):
+        sampling = replace(SAMPLING, fixed_candidate=fixed)
+        cfg = PlannerConfig(method="vlmpc-pd", sampling=sampling)
+        planner = build_planner(cfg, ToyOracleVLM(), ToyPredictor(env), env.action_space)
+        res, _ = _plan(planner, obs, task)
+        moved.append(float(np.abs(res.action).max()))
+        if fixed == "still":
+            assert res.chosen == 0 and np.all(res.samples[0] == 0.0)
+    assert moved[0] > 0.01 and moved[1] == 0.0  # only the still candidate stays on the goal
+
+
 def test_best_is_not_sample_zero() -> None:
     """Guards the authors' release bug (warm start from sample 0): over seeds n* varies."""
     _, obs, _, planner, task = _setup()
