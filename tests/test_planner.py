@@ -230,6 +230,16 @@ def test_missing_end_effector_falls_back_to_the_pixel_cost() -> None:
     assert any("nearest μ_t" in n for n in res2.notes)
     d = ((res2.samples - res2.mu) ** 2).sum(axis=(1, 2))
     assert res2.chosen == int(np.argmin(d))
+    still = build_planner(
+        PlannerConfig(sampling=replace(SAMPLING, fixed_candidate="still")),
+        vlm,
+        ToyPredictor(env),
+        env.action_space,
+    )
+    at_goal = env.reset(state=np.array([0.5, 0.5, 0.5, 0.5, np.nan, np.nan]))  # μ_t = 0
+    res3, _ = _plan(still, at_goal, Task("reach", "go"))  # the still draw is μ_t: not chosen
+    d3 = ((res3.samples - res3.mu) ** 2).sum(axis=(1, 2))
+    assert int(np.argmin(d3)) == 0 and res3.chosen == 1 + int(np.argmin(d3[1:]))
 
 
 @dataclass

@@ -24,8 +24,8 @@ fixed place (an intermediate waypoint the goal image does not show); with
 ``PlannerConfig.pixel_weight_cap`` at every step (so φ_C is asked and C_VLM kept even where φ_D
 answers w_D = 1). A sub-cost is computed only when its weight is positive. Fallbacks: no goal
 image → w_D = 0; no end-effector or sub-goal box while w_D < 1 → w_D = 1 if a goal image
-exists; with no usable cost
-at all the sample nearest μ_t is executed. Each is recorded in ``PlanResult.notes``.
+exists; with no usable cost at all the sample nearest μ_t is executed (never the still
+candidate: nothing says to stand). Each is recorded in ``PlanResult.notes``.
 
 Faults: a sample whose predicted video or used cost is not finite is discarded (inf cost, logged,
 never chosen); when every sample is invalid ``AllSamplesInvalidError`` is raised.
@@ -260,6 +260,8 @@ class VLMPCPlanner:
         if pixel is None and terms is None:
             breakdown = self.cost.combine(None, None, 0.5, valid)  # terms all NaN
             total = np.where(valid, ((samples - mu) ** 2).sum(axis=(1, 2)), np.inf)
+            if self.sampler.config.fixed_candidate == "still":
+                total[0] = np.inf  # no cost says to stand: the guide's nearest draw moves
             notes.append("no cost available: executing the sample nearest μ_t")
         else:
             if terms is None:
