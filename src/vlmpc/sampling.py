@@ -14,6 +14,8 @@ explore both states, so the cost decides.
 
 from __future__ import annotations
 
+from typing import Literal
+
 import numpy as np
 
 from vlmpc.config import SamplingConfig
@@ -134,7 +136,7 @@ def sample_sequences(
     rng: np.random.Generator,
     ar_beta: float = 0.0,
     binarise: bool = True,
-    fixed: str | None = None,
+    fixed: Literal["mean", "still"] | None = None,
 ) -> np.ndarray:
     """Draws S_t ~ N(μ, diag σ²) with optional AR(1) time correlation, binarised and clipped.
 
@@ -148,6 +150,7 @@ def sample_sequences(
         binarise: snap the gripper axis to open/closed (False keeps it continuous, as VP²).
         fixed: sequence 0 without noise (`SamplingConfig.fixed_candidate`): "mean" is μ, "still"
             μ's gripper with every other axis 0; the others keep the draws they have without it.
+
     Returns:
         S_t, float64 (N, T, A), inside the bounds.
     """
