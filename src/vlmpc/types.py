@@ -256,17 +256,29 @@ class Observation:
         privileged: simulator-only knowledge (`Privileged`: world, task, positions, boxes,
             success and the world's own keys) for the oracle VLM and the solvers; a world may
             pass a dict, which becomes a `Privileged`. Empty on a real robot.
+        vlm_image: uint8 (h, w, 3) RGB: the same camera frame at the resolution a VLM is
+            shown (a real camera's native frame, downsized), or None when ``image`` is all
+            there is. The predictor and the cost never see it; a VLM's boxes on it are mapped
+            back to ``image``'s pixels axis by axis, so its aspect ratio may differ.
     """
 
     image: np.ndarray
     state: np.ndarray = field(default_factory=lambda: np.zeros(0))
     step: int = 0
     privileged: Privileged = field(default_factory=Privileged)
+    vlm_image: np.ndarray | None = field(default=None, repr=False)
 
     def __post_init__(self) -> None:
         check_image(self.image, "Observation.image")
+        if self.vlm_image is not None:
+            check_image(self.vlm_image, "Observation.vlm_image")
         if not isinstance(self.privileged, Privileged):
             self.privileged = Privileged.from_mapping(self.privileged)
+
+    @property
+    def vlm_view(self) -> np.ndarray:
+        """The frame a VLM is shown: ``vlm_image`` where there is one, else ``image``."""
+        return self.image if self.vlm_image is None else self.vlm_image
 
 
 # Observation.step of the goal image shown to a VLM: not a frame of the episode's stream.

@@ -89,6 +89,24 @@ def test_a_goal_image_of_another_size_is_resized_and_recorded(
     assert record["goal_resized_to"] == [64, 64]
 
 
+def test_the_goal_file_is_kept_at_its_own_size_for_the_vlm(tmp_path: Path) -> None:
+    import imageio.v3 as iio
+    import numpy as np
+
+    from vlmpc.evaluation.robot_run import read_goal_image
+    from vlmpc.types import GOAL_STEP
+
+    photo = np.zeros((240, 320, 3), np.uint8)
+    photo[:, 160:162] = 255  # a line the 64 px goal image blurs away
+    path = tmp_path / "goal.png"
+    iio.imwrite(path, photo)
+    view, note = read_goal_image(str(path), 64)
+    assert view.image.shape == (64, 64, 3) and view.step == GOAL_STEP
+    assert view.vlm_image is not None
+    np.testing.assert_array_equal(view.vlm_image, photo)
+    assert note["goal_resized_from"] == [240, 320]
+
+
 def test_dry_run_view_records_each_planned_action(
     fake_rtde: FakeRTDE, video_file: Path, tmp_path: Path
 ) -> None:

@@ -5,12 +5,14 @@ from __future__ import annotations
 import base64
 import json
 import time
+from dataclasses import replace
 from typing import Any
 
 import numpy as np
 import pytest
 from vlm_helpers import ROBODESK_SPACE, SECRET, ChatServer, Reply, goal_task, lang_task, make_obs
 
+from vlmpc.types import GOAL_STEP, Observation
 from vlmpc.vlm import (
     CostWeight,
     DirectionProposal,
@@ -116,6 +118,51 @@ def test_qwen25_absolute_pixels_on_resized_image(chat_server: ChatServer, secret
     assert "448 pixels wide" in chat_server.requests[0]["messages"][0]["content"][0]["text"]
     assert loc.end_effector is not None and loc.subgoal is None
     np.testing.assert_allclose(loc.end_effector.as_array(), [10, 20, 30, 40])
+
+
+def _sent_images(request: dict[str, Any]) -> list[np.ndarray]:
+    import cv2
+
+    out = []
+    for part in request["messages"][0]["content"][1:]:
+        png = base64.b64decode(part["image_url"]["url"].split(",", 1)[1])
+        bgr = cv2.imdecode(np.frombuffer(png, np.uint8), cv2.IMREAD_COLOR)
+        out.append(bgr[:, :, ::-1])
+    return out
+
+
+def test_the_vlm_is_shown_the_camera_frame_and_its_boxes_map_to_the_planner_frame(
+    chat_server: ChatServer, secret_env: str
+) -> None:
+    # A 480 x 640 capture with a 2 px white line the 64 px planner frame cannot show.
+    full = np.zeros((480, 640, 3), np.uint8)
+    full[:, 300:302] = 255
+    obs = Observation(image=np.zeros((64, 64, 3), np.uint8), step=1, vlm_image=full)
+    goal_full = np.full((480, 640, 3), 90, np.uint8)
+    goal = Observation(image=np.zeros((64, 64, 3), np.uint8), step=GOAL_STEP, vlm_image=goal_full)
+    task = replace(goal_task(), goal_view=goal)
+    chat_server.push(Reply('{"end_effector": {"bbox_2d": [210, 168, 238, 196]}, "subgoal": null}'))
+    loc = backend(chat_server, secret_env, send_size=448).localize(obs, task)
+    sent, sent_goal = _sent_images(chat_server.requests[0])
+    assert sent.shape == (336, 448, 3) and sent_goal.shape == (336, 448, 3)
+    assert sent[:, 205:215].max() > 200 and sent[:, :100].max() == 0  # the line is there
+    assert abs(int(sent_goal.mean()) - 90) <= 1
+    assert "448 pixels wide" in chat_server.requests[0]["messages"][0]["content"][0]["text"]
+    # sent pixels -> planner pixels, x by 64/448 and y by 64/336
+    assert loc.end_effector is not None
+    np.testing.assert_allclose(loc.end_effector.as_array(), [30, 32, 34, 37.333], atol=1e-3)
+
+
+def test_without_a_vlm_image_the_planner_frame_is_sent(
+    chat_server: ChatServer, secret_env: str
+) -> None:
+    chat_server.push(Reply(json.dumps(DIRECTION)))
+    obs = make_obs()
+    backend(chat_server, secret_env, send_size=None).propose_direction(
+        obs, lang_task(), ROBODESK_SPACE
+    )
+    (sent,) = _sent_images(chat_server.requests[0])
+    np.testing.assert_array_equal(sent, obs.image)
 
 
 def test_garbage_gets_one_reask_then_succeeds(chat_server: ChatServer, secret_env: str) -> None:

@@ -6,7 +6,10 @@ action space, planner preset, episode length, tracker and shipped predictor, so 
 that runs the world is the command that runs the arm. There is no simulator: no privileged
 oracle (use a real VLM), no simulator predictor, no success test (the episode ends on the step
 limit or when φ_s says the task is done), no reset state. The task is ``--instruction`` (language)
-or ``--goal-image FILE`` (a goal image taken by the same camera).
+or ``--goal-image FILE`` (a goal image taken by the same camera). The VLM is shown the camera's
+own frames and the goal file at their resolution (up to
+`vlmpc.robots.cameras.frames.VLM_MAX_SIDE` px), the predictor and the cost the world's small
+frames (``Observation.vlm_image``).
 
 This module holds what only a robot needs; the episode is composed where a simulated one is,
 `vlmpc.evaluation.compose.build_episode` (given `RobotOptions`), which calls `robot_parts` in
@@ -29,8 +32,9 @@ from typing import TYPE_CHECKING, Any
 import numpy as np
 
 from vlmpc.evaluation.options import EpisodeConfig, RobotOptions
+from vlmpc.robots.cameras.frames import vlm_frame
 from vlmpc.robots.env import RobotEnv
-from vlmpc.types import Observation, PlanResult, Task
+from vlmpc.types import GOAL_STEP, Observation, PlanResult, Task
 
 if TYPE_CHECKING:
     from vlmpc.planner import Planner
@@ -46,8 +50,10 @@ __all__ = [
 log = logging.getLogger(__name__)
 
 
-def read_goal_image(path: str, size: int) -> tuple[np.ndarray, dict[str, Any]]:
-    """The goal image in ``path`` as uint8 (size, size, 3), and what was done to it.
+def read_goal_image(path: str, size: int) -> tuple[Observation, dict[str, Any]]:
+    """The goal image in ``path`` as an observation, and what was done to it: uint8 (size,
+    size, 3) for the planner, and as its ``vlm_image`` the file's own frame for the VLM, as the
+    camera's frames are (`vlmpc.robots.cameras.frames.vlm_frame`).
 
     The note is ``{"goal_resized_from": [h, w], "goal_resized_to": [size, size]}`` (logged in one
     line) when the file has another size — a non-square photo is squeezed, which the user
@@ -62,14 +68,15 @@ def read_goal_image(path: str, size: int) -> tuple[np.ndarray, dict[str, Any]]:
         raise ValueError(f"--goal-image {path}: cannot read it as an image ({err})") from None
     if image.ndim == 2:
         image = np.repeat(image[..., None], 3, axis=2)
-    image = image[..., :3].astype(np.uint8)
+    image = np.ascontiguousarray(image[..., :3].astype(np.uint8))
     note: dict[str, Any] = {}
+    full = vlm_frame(image, (size, size))
     if image.shape[:2] != (size, size):
         h, w = (int(x) for x in image.shape[:2])
         log.warning("--goal-image %s is %dx%d: resized to %dx%d", path, h, w, size, size)
         note = {"goal_resized_from": [h, w], "goal_resized_to": [size, size]}
         image = np.array(Image.fromarray(image).resize((size, size), Image.Resampling.LANCZOS))
-    return image, note
+    return Observation(image, step=GOAL_STEP, vlm_image=full), note
 
 
 class HoldWithoutAnswer:
@@ -157,7 +164,8 @@ def robot_parts(config: EpisodeConfig, options: RobotOptions) -> RobotParts:
     check_robot_options(config, options.goal_image is not None)
     spec = config.world
     size = spec.image_size
-    goal, note = read_goal_image(options.goal_image, size) if options.goal_image else (None, {})
+    view, note = read_goal_image(options.goal_image, size) if options.goal_image else (None, {})
+    goal = None if view is None else view.image
     robot = make_robot(
         options.robot,
         options.robot_config,
@@ -174,4 +182,5 @@ def robot_parts(config: EpisodeConfig, options: RobotOptions) -> RobotParts:
     name = str(config.task)
     instruction = config.instruction or spec.instructions.get(name)
     details = {"robot": getattr(robot, "name", type(robot).__name__), **note}
-    return RobotParts(RobotEnv(robot, name), Task(name, instruction, goal), goal, details)
+    task = Task(name, instruction, goal, goal_view=view)
+    return RobotParts(RobotEnv(robot, name), task, goal, details)

@@ -112,17 +112,23 @@ class CameraFrame:
     """One camera frame.
 
     Attributes:
-        image: uint8 (H, W, 3) RGB.
+        image: uint8 (H, W, 3) RGB, at the size the planner asked for.
         timestamp: ``time.monotonic()`` seconds at capture, by the camera's own clock where it
             has one; otherwise the time the read began, so that a read that stalled counts as
             a stale frame.
+        vlm_image: uint8 (h, w, 3) RGB: the same capture at the camera's own resolution
+            (downsized to `vlmpc.robots.cameras.frames.VLM_MAX_SIDE`), for the VLM; None
+            when it would be no larger than ``image``.
     """
 
     image: np.ndarray
     timestamp: float
+    vlm_image: np.ndarray | None = field(default=None, repr=False)
 
     def __post_init__(self) -> None:
         check_image(self.image, "CameraFrame.image")
+        if self.vlm_image is not None:
+            check_image(self.vlm_image, "CameraFrame.vlm_image")
 
 
 @dataclass
@@ -136,15 +142,20 @@ class RobotObservation:
         timestamp: ``time.monotonic()`` seconds of the frame's capture.
         extras: what a simulated robot knows beyond a real one (e.g. "observation": the world's
             full `vlmpc.types.Observation` with its privileged data). Empty on real hardware.
+        vlm_image: the same frame at the resolution a VLM is shown (`CameraFrame.vlm_image`),
+            or None.
     """
 
     image: np.ndarray
     proprio: dict[str, np.ndarray]
     timestamp: float
     extras: dict[str, object] = field(default_factory=dict)
+    vlm_image: np.ndarray | None = field(default=None, repr=False)
 
     def __post_init__(self) -> None:
         check_image(self.image, "RobotObservation.image")
+        if self.vlm_image is not None:
+            check_image(self.vlm_image, "RobotObservation.vlm_image")
         pos = self.proprio.get("tool_position")
         if pos is None or np.shape(pos) != (3,):
             raise ValueError(

@@ -30,10 +30,13 @@ __all__ = ["RobotEnv", "to_observation"]
 
 def to_observation(obs: RobotObservation, step: int) -> Observation:
     """The loop's `Observation`: the frame, state = tool position (3,), the simulator's
-    privileged data when the robot is a simulated world (empty on hardware)."""
+    privileged data when the robot is a simulated world (empty on hardware), and the camera's
+    larger frame for the VLM where it has one."""
     inner = obs.extras.get("observation")
     privileged = inner.privileged if isinstance(inner, Observation) else Privileged()
-    return Observation(obs.image, obs.tool_position.copy(), step, privileged)
+    return Observation(
+        obs.image, obs.tool_position.copy(), step, privileged, vlm_image=obs.vlm_image
+    )
 
 
 class RobotEnv:

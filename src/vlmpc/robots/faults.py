@@ -112,15 +112,19 @@ class FrozenFramesInjector(FaultInjector):
     def __init__(self, robot: Robot, after: int = 0) -> None:
         super().__init__(robot, after)
         self._frozen: np.ndarray | None = None
+        self._frozen_vlm: np.ndarray | None = None
 
     def observe(self) -> RobotObservation:
         obs = self.robot.observe()
         if not self._faulty():
             self._frozen = obs.image.copy()
+            self._frozen_vlm = None if obs.vlm_image is None else obs.vlm_image.copy()
             return obs
         if self._frozen is None:
             self._frozen = obs.image.copy()
-        return replace(obs, image=self._frozen.copy())
+            self._frozen_vlm = None if obs.vlm_image is None else obs.vlm_image.copy()
+        vlm = None if self._frozen_vlm is None else self._frozen_vlm.copy()
+        return replace(obs, image=self._frozen.copy(), vlm_image=vlm)
 
 
 class DroppedActionsInjector(FaultInjector):

@@ -109,7 +109,9 @@ class SimulatedRobot:
         obs = self.env.observe()
         stamp = time.monotonic()
         proprio = {"tool_position": _pad3(self._tool_position(obs))}
-        return RobotObservation(obs.image, proprio, stamp, {"observation": obs})
+        return RobotObservation(
+            obs.image, proprio, stamp, {"observation": obs}, vlm_image=obs.vlm_image
+        )
 
     def act(self, action: np.ndarray) -> np.ndarray:
         self._require()

@@ -1,7 +1,9 @@
 """VLM backend for any OpenAI-compatible chat-completions server (OpenAI, vLLM, Ollama, DashScope).
 
 One question = one chat request with the filled prompt and the image(s) as base64 PNG data URLs
-(current observation first, goal image second when the task has one). Control-loop rules:
+(current observation first, goal image second when the task has one): each observation's
+``vlm_view``, the camera's frame at the resolution a VLM is shown where the robot gives one, with
+the boxes of the reply mapped back to the planner's frame. Control-loop rules:
 
 - a per-question deadline ``timeout_s`` covers every attempt, back-off and the re-ask (the SDK's own
   10-minute timeout and retries are switched off);
@@ -32,7 +34,7 @@ import numpy as np
 
 import vlmpc.vlm.parsing as parsing
 import vlmpc.vlm.prompts as prompts
-from vlmpc.types import ActionSpace, Observation, Task
+from vlmpc.types import ActionSpace, Observation, Task, goal_observation
 from vlmpc.vlm.base import CostWeight, DirectionProposal, Localization, VLMStats
 from vlmpc.vlm.cache import CacheEntry, CallLog, VLMCache, image_digest, request_key
 from vlmpc.vlm.errors import VLMInvalidReply, VLMMalformedReply, VLMTimeout, VLMUnavailable
@@ -190,7 +192,7 @@ class OpenAICompatVLM:
 
     def ground(self, obs: Observation, names: tuple[str, ...]) -> dict[str, Any]:
         """Grounding stage: {name: Box | None} in observation pixels for each name."""
-        image = self._send(obs.image)
+        image = self._send(obs.vlm_view)
         frame = self._frame(obs, image)
         prompt = prompts.render(
             "ground",
@@ -209,9 +211,11 @@ class OpenAICompatVLM:
         return prepare_image(image, self.config.send_size, self.config.size_multiple)
 
     def _images(self, obs: Observation, task: Task) -> list[np.ndarray]:
-        images = [self._send(obs.image)]
-        if task.goal_image is not None:
-            images.append(self._send(task.goal_image))
+        """The frames sent: the observation's VLM view, then the goal's (each at ``send_size``)."""
+        images = [self._send(obs.vlm_view)]
+        goal = goal_observation(task)
+        if goal is not None:
+            images.append(self._send(goal.vlm_view))
         return images
 
     def _frame(self, obs: Observation, sent: np.ndarray) -> parsing.BoxFrame:

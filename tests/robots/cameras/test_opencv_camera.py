@@ -12,7 +12,7 @@ import pytest
 from robot_helpers import VIDEO_FRAMES, VIDEO_SIZE, video_frame
 
 from vlmpc.robots.base import Camera, RobotError
-from vlmpc.robots.cameras.frames import capture_stamp, wall_to_monotonic
+from vlmpc.robots.cameras.frames import VLM_MAX_SIDE, capture_stamp, vlm_frame, wall_to_monotonic
 from vlmpc.robots.cameras.opencv import OpenCVCamera
 from vlmpc.robots.cameras.realsense import RealSenseCamera
 
@@ -36,6 +36,27 @@ def test_resizes_to_the_requested_size(video_file: Path) -> None:
     camera.connect()
     assert camera.read().image.shape == (24, 20, 3) and camera.resolution == (24, 20)
     camera.disconnect()
+
+
+def test_the_vlm_keeps_the_capture_at_its_own_size(video_file: Path) -> None:
+    camera = OpenCVCamera(str(video_file), size=(24, 20))
+    camera.connect()
+    frame = camera.read()
+    assert frame.vlm_image is not None and frame.vlm_image.shape == (*VIDEO_SIZE, 3)
+    assert np.abs(frame.vlm_image.astype(int) - video_frame(0)).mean() < 12
+    camera.disconnect()
+    same = OpenCVCamera(str(video_file))  # the planner's frame is the capture: nothing to add
+    same.connect()
+    assert same.read().vlm_image is None
+    same.disconnect()
+
+
+def test_vlm_frame_downsizes_a_large_capture_and_keeps_its_aspect() -> None:
+    big = np.zeros((1536, 2048, 3), np.uint8)
+    out = vlm_frame(big, (64, 64))
+    assert out is not None and out.shape == (768, VLM_MAX_SIDE, 3)
+    small = np.zeros((48, 64, 3), np.uint8)
+    assert vlm_frame(small, (64, 64)) is None and vlm_frame(small, None) is None
 
 
 def test_end_of_file_is_a_clear_error_unless_looping(video_file: Path) -> None:

@@ -14,7 +14,8 @@ from fake_rtde import FakeRTDE
 
 from vlmpc.robots.base import ConnectionRefused, Robot, RobotError, SafetyStop
 from vlmpc.robots.cameras.opencv import OpenCVCamera
-from vlmpc.robots.faults import FailingCameraInjector
+from vlmpc.robots.env import to_observation
+from vlmpc.robots.faults import FailingCameraInjector, FrozenFramesInjector
 from vlmpc.robots.safety import UR5_TABLETOP, SafeRobot
 from vlmpc.robots.ur.robot import RTDE_PORT, URRobot, UrRtdeBackend
 
@@ -37,6 +38,10 @@ def test_observe_reads_pose_and_frame(video_file: Path) -> None:
     robot.connect()
     obs = robot.observe()
     assert obs.image.shape == (32, 32, 3)
+    # the VLM's frame is the camera's own capture (the test video is 48 x 64), all the way
+    # to the loop's observation
+    assert obs.vlm_image is not None and obs.vlm_image.shape == (48, 64, 3)
+    assert to_observation(obs, 0).vlm_view.shape == (48, 64, 3)
     np.testing.assert_allclose(obs.tool_position, [0.5, 0.0, 0.2])
     assert obs.proprio["tcp_pose"].shape == (6,) and obs.proprio["gripper"].shape == (1,)
     assert fake.names()[:3] == ["connect:receive", "connect:control", "connect:io"]
@@ -198,3 +203,12 @@ def test_the_gripper_state_is_read_at_connect(video_file: Path) -> None:
     assert robot.observe().proprio["gripper"][0] == 1.0
     robot.act(np.array([0.0, 0.0, 0.0, 1.0]))  # asks for what it already is
     assert "setToolDigitalOut" not in fake.names()
+
+
+def test_a_frozen_camera_freezes_the_vlm_frame_too(video_file: Path) -> None:
+    robot = FrozenFramesInjector(ur(video_file, FakeRTDE()), after=1)
+    robot.connect()
+    good, frozen = robot.observe(), robot.observe()
+    assert good.vlm_image is not None and frozen.vlm_image is not None
+    np.testing.assert_array_equal(frozen.image, good.image)
+    np.testing.assert_array_equal(frozen.vlm_image, good.vlm_image)

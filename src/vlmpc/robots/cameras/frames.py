@@ -11,7 +11,19 @@ from __future__ import annotations
 import cv2
 import numpy as np
 
-__all__ = ["capture_stamp", "check_size", "resize", "wall_to_monotonic"]
+__all__ = [
+    "VLM_MAX_SIDE",
+    "capture_stamp",
+    "check_size",
+    "resize",
+    "vlm_frame",
+    "wall_to_monotonic",
+]
+
+# The longer side of the frame kept for a VLM. The planner's frames are small (64 px in VP²)
+# while a VLM reads detail a thumbnail loses; the VLM clients downsize further to their own
+# send size (`vlmpc.vlm.openai_config.OpenAICompatConfig.send_size`).
+VLM_MAX_SIDE = 1024
 
 
 def resize(image: np.ndarray, size: tuple[int, int] | None) -> np.ndarray:
@@ -20,6 +32,20 @@ def resize(image: np.ndarray, size: tuple[int, int] | None) -> np.ndarray:
         return image
     interpolation = cv2.INTER_AREA if size[0] < image.shape[0] else cv2.INTER_LINEAR
     return cv2.resize(image, (size[1], size[0]), interpolation=interpolation)
+
+
+def vlm_frame(image: np.ndarray, size: tuple[int, int] | None) -> np.ndarray | None:
+    """The capture as a VLM is shown it: ``image`` (the camera's own (h, w, 3) frame) with its
+    aspect ratio, downsized to at most `VLM_MAX_SIDE` on its longer side; None when the
+    planner's frame of ``size`` = (H, W) already has as many pixels (nothing to add)."""
+    h, w = image.shape[:2]
+    if size is None or h * w <= size[0] * size[1]:
+        return None
+    scale = min(1.0, VLM_MAX_SIDE / max(h, w))
+    if scale == 1.0:
+        return np.ascontiguousarray(image)
+    target = (max(1, round(h * scale)), max(1, round(w * scale)))
+    return resize(image, target)
 
 
 # a stamp later than the read's end by more than this is not on our clock

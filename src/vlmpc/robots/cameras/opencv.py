@@ -17,7 +17,7 @@ import cv2
 import numpy as np
 
 from vlmpc.robots.base import CameraFrame, RobotError
-from vlmpc.robots.cameras.frames import capture_stamp, check_size, resize
+from vlmpc.robots.cameras.frames import capture_stamp, check_size, resize, vlm_frame
 
 __all__ = ["OpenCVCamera"]
 
@@ -106,7 +106,7 @@ class OpenCVCamera:
             )
         self.frames_read += 1
         rgb = np.ascontiguousarray(bgr[:, :, ::-1])  # OpenCV decodes BGR
-        return CameraFrame(resize(rgb, self.size), stamp)
+        return CameraFrame(resize(rgb, self.size), stamp, vlm_frame(rgb, self.size))
 
     def _device_stamp(self) -> float | None:
         """The V4L2 buffer's capture time (CLOCK_MONOTONIC, s), or None off that backend

@@ -15,7 +15,13 @@ from typing import Any
 import numpy as np
 
 from vlmpc.robots.base import CameraFrame, RobotError
-from vlmpc.robots.cameras.frames import capture_stamp, check_size, resize, wall_to_monotonic
+from vlmpc.robots.cameras.frames import (
+    capture_stamp,
+    check_size,
+    resize,
+    vlm_frame,
+    wall_to_monotonic,
+)
 from vlmpc.robots.extras import import_extra
 
 __all__ = ["RealSenseCamera"]
@@ -87,7 +93,7 @@ class RealSenseCamera:
             raise RobotError("RealSenseCamera: the frame set has no colour frame")
         stamp = capture_stamp(self._host_stamp(color), start, time.monotonic())
         rgb = np.ascontiguousarray(np.asanyarray(color.get_data()), dtype=np.uint8)
-        return CameraFrame(resize(rgb, self.size), stamp)
+        return CameraFrame(resize(rgb, self.size), stamp, vlm_frame(rgb, self.size))
 
     def _host_stamp(self, frame: Any) -> float | None:
         """The frame's capture time on ``time.monotonic()`` when the camera stamps it on the

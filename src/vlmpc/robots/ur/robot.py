@@ -259,7 +259,7 @@ class URRobot:
             "tcp_pose": pose,
             "gripper": np.array([grip], dtype=np.float64),
         }
-        return RobotObservation(frame.image, proprio, frame.timestamp)
+        return RobotObservation(frame.image, proprio, frame.timestamp, vlm_image=frame.vlm_image)
 
     def act(self, action: np.ndarray) -> np.ndarray:
         self._require()
