@@ -46,6 +46,7 @@ def test_robot_errors_are_one_line(
 ) -> None:
     out = ["--out", str(tmp_path / "o")]
     cam = ["--robot-host", "h", "--camera", f"opencv:{video_file}", "--dry-run"]
+    big, lamp = ["--vlm-image-size", "256"], ["--instruction", "turn on the lamp"]
     cases = [
         (["run", "--robot", "ur9", *out], "--robot must be one of"),
         (
@@ -67,6 +68,10 @@ def test_robot_errors_are_one_line(
             "oracle reads",
         ),
         (["run", "--env", "toy", "--camera", "opencv:0", *out], "--camera needs --robot"),
+        (
+            ["run", "--robot", "ur", *cam, "--vlm", "openai:gpt-4o", *big, *lamp, *out],
+            "on a robot the VLM is shown the camera's own frame",
+        ),
     ]
     for argv, message in cases:
         assert main(argv) == 2

@@ -225,7 +225,7 @@ def build_episode(
     description = describe_episode(config, spec, pconf, parts.own_predictor)
     description.update(parts.details)
     task = parts.task
-    if pconf.cost.goal_box_weight > 0:
+    if pconf.cost.goal_box_weight > 0 or config.vlm_image_size is not None:
         task = with_goal_view(task, parts.env, parts.goal_state)
     return Episode(
         config,
@@ -244,8 +244,9 @@ def build_episode(
 def with_goal_view(task: Task, env: Env, goal_state: np.ndarray | None) -> Task:
     """The task with its goal image as an observation for φ_C on G (``Task.goal_view``): where
     the world stores the goal state, with the simulator's knowledge of it (its boxes, scaled to
-    G), which only privileged parts and the synthetic VLM's detector read. The env is reset to
-    the goal state for that; the episode resets it to its start next."""
+    G), which only privileged parts and the synthetic VLM's detector read, and the VLM's larger
+    frame of it where the env renders one. The env is reset to the goal state for that; the
+    episode resets it to its start next."""
     if task.goal_image is None or goal_state is None:
         return task
     seen = env.reset(state=goal_state)
@@ -258,7 +259,9 @@ def with_goal_view(task: Task, env: Env, goal_state: np.ndarray | None) -> Task:
             for n, b in seen.privileged.boxes.items()
         },
     )
-    view = Observation(image=task.goal_image, step=GOAL_STEP, privileged=privileged)
+    view = Observation(
+        image=task.goal_image, step=GOAL_STEP, privileged=privileged, vlm_image=seen.vlm_image
+    )
     return replace(task, goal_view=view)
 
 

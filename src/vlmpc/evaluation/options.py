@@ -86,6 +86,9 @@ class RunOptions:
         arm_joints: the arm model's six joint names, base to flange ("a,b,c,d,e,f"); None = the
             world's default naming.
         arm_site: the arm model's tool site (the flange); None = the world's default naming.
+        vlm_image_size: side of the frame the VLM is shown, a second render of the same camera
+            (worlds with ``World.vlm_views``; others refuse it); None = the observation itself.
+            The predictor and the cost never see it.
         view: stream each step to Rerun (`vlmpc.view`): "native" (the viewer; what ``--view``
             alone means), "web" (the web viewer on localhost) or a FILE.rrd to record to; None =
             no viewer. How a run is watched, not what it is: a resumed `vlmpc eval` may change it.
@@ -151,6 +154,10 @@ class RunOptions:
         default=None,
         metadata=_opt("the arm model's tool (flange) site", metavar="NAME", shown="UR names"),
     )
+    vlm_image_size: int | None = field(
+        default=None,
+        metadata=_opt("side (px) of a larger frame of the camera for the VLM (default: none)"),
+    )
     view: str | None = field(
         default=None,
         metadata=_opt(
@@ -211,6 +218,12 @@ def resolve_options(options: RunOptions, spec: World, methods: tuple[str, ...]) 
             raise ValueError(f"{flag_for(name)} must be >= 1 or unset, got {value}")
     _resolve_look(options, spec)
     _resolve_arm(options, spec)
+    if options.vlm_image_size is not None and not spec.vlm_views:
+        takers = [n for n in world_names() if get_world(n).vlm_views]
+        raise ValueError(
+            f"--vlm-image-size: the {spec.name} world shows the VLM its observation "
+            f"(worlds that render a larger frame: {', '.join(takers) or 'none'})"
+        )
     if not isinstance(options.planner, Mapping):
         raise ValueError(f"planner overrides must be a mapping, got {options.planner!r}")
     # fails early, naming a bad key or value; the record keeps the validated values
@@ -356,6 +369,7 @@ class EpisodeConfig(RunOptions):
             arm_model=self.arm_model,
             arm_joints=self.arm_joints,
             arm_site=self.arm_site,
+            vlm_image_size=self.vlm_image_size,
         )
 
     def look(self) -> Any:

@@ -128,6 +128,11 @@ def check_robot_options(config: EpisodeConfig, has_goal_image: bool) -> None:
             "segmentation render, which a robot has not: give a VLM (e.g. --vlm openai:gpt-4o "
             "or vllm:MODEL@URL)"
         )
+    if config.vlm_image_size is not None:
+        raise ValueError(
+            "--vlm-image-size renders a simulated camera: on a robot the VLM is shown the "
+            "camera's own frame (up to 1024 px on its longer side)"
+        )
     if config.predictor != "dmvfn":
         raise ValueError("--predictor simulator needs a simulator: a robot runs --predictor dmvfn")
     if not has_goal_image and config.instruction is None:

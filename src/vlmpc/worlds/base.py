@@ -67,6 +67,9 @@ class WorldRequest:
             worlds without ``World.arm_models`` only ever get None.
         arm_joints: the arm model's joint names (the world's default naming when None).
         arm_site: the arm model's tool site (the world's default naming when None).
+        vlm_image_size: side of the frame a VLM is shown (`vlmpc.types.Observation.vlm_image`,
+            a second render of the same camera), or None: the observation itself; worlds
+            without ``World.vlm_views`` only ever get None.
     """
 
     task: str
@@ -83,6 +86,7 @@ class WorldRequest:
     arm_model: str | None = None
     arm_joints: tuple[str, ...] | None = None
     arm_site: str | None = None
+    vlm_image_size: int | None = None
 
 
 @dataclass
@@ -187,6 +191,8 @@ class World:
             refuse a look other than the default).
         arm_models: its build puts ``WorldRequest.arm_model`` (a user's MJCF of its arm) in
             place of its own arm (others refuse the option).
+        vlm_views: its env renders ``WorldRequest.vlm_image_size`` frames for the VLM, and
+            the synthetic VLM's boxes from their segmentation (others refuse the option).
         state_dim: the recorded state's length when fixed (checked), else None.
         goal_demo_steps: the default demonstration length of `generate_goals`.
         is_default: ``--env`` / ``--suite`` mean this world when not given
@@ -217,6 +223,7 @@ class World:
     quality_presets: ClassVar[tuple[str, ...]] = ()
     appearance: ClassVar[bool] = False
     arm_models: ClassVar[bool] = False
+    vlm_views: ClassVar[bool] = False
     state_dim: ClassVar[int | None] = None
     goal_demo_steps: ClassVar[int] = 15
     is_default: ClassVar[bool] = False

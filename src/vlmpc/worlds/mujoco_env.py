@@ -6,7 +6,9 @@ knowledge for the oracle), ``get_state()`` and ``close()``. It gets:
 
 - `observe`: the frame (black while ``render_enabled`` is False: solvers and checks that need
   no pixels skip the render), the state, the step count and the privileged information, with
-  the seconds the render and the privileged information took in ``last_step_timing``;
+  the seconds the render and the privileged information took in ``last_step_timing``; and
+  where the env shows a VLM a larger frame (``vlm_image_size``, its `render_vlm`), that frame
+  as ``Observation.vlm_image``;
 - `observe_after`: the same at the end of a control step, with the physics' seconds too;
 - use as a context manager (``with Env(...) as env:`` closes it).
 
@@ -85,6 +87,8 @@ class MujocoEnv:
         steps: control steps since the last reset (the subclass counts them).
         render_enabled: False: black frames.
         last_step_timing: seconds of the last step's "physics", "render" and "privileged".
+        vlm_image_size: side of the frame a VLM is shown, or None (the observation itself);
+            set by an env that renders one (`render_vlm`).
     """
 
     def __init__(self, image_size: int) -> None:
@@ -92,10 +96,16 @@ class MujocoEnv:
         self.steps = 0
         self.render_enabled = True
         self.last_step_timing: dict[str, float] = {}
+        self.vlm_image_size: int | None = None
 
     def render(self) -> np.ndarray:
         """The observation frame, uint8 (S, S, 3)."""
         raise NotImplementedError
+
+    def render_vlm(self) -> np.ndarray | None:
+        """The frame a VLM is shown, uint8 (V, V, 3) with V = ``vlm_image_size``; None where
+        the env shows the observation itself (the default)."""
+        return None
 
     def privileged(self) -> dict[str, Any]:
         """The simulator's knowledge of the current state (the world's keys)."""
@@ -111,8 +121,10 @@ class MujocoEnv:
     def observe(self) -> Observation:
         """The current observation (module docstring)."""
         t0 = time.perf_counter()
+        vlm_image = None
         if self.render_enabled:
             image = self.render()
+            vlm_image = self.render_vlm()
         else:
             image = np.zeros((self.image_size, self.image_size, 3), dtype=np.uint8)
         t1 = time.perf_counter()
@@ -124,6 +136,7 @@ class MujocoEnv:
             state=self.get_state(),
             step=self.steps,
             privileged=Privileged.from_mapping(priv),
+            vlm_image=vlm_image,
         )
 
     def observe_after(self, physics_started: float) -> Observation:

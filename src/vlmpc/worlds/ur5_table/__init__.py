@@ -164,13 +164,17 @@ class UR5TableWorld(GoalFileWorld):
     goals_module = "vlmpc.worlds.ur5_table.goals"
     goal_demo_steps = MAX_STEPS
     arm_models = True
+    vlm_views = True
 
     def task_for_instruction(self, instruction: str) -> str:
         return task_for_instruction(instruction)
 
     def validate(self, request: WorldRequest) -> None:
+        from vlmpc.worlds.ur5_table.env import check_vlm_image_size
+
         check_task(request.task)
         _arm(request)
+        check_vlm_image_size(request.vlm_image_size, IMAGE_SIZE)
         if request.image_size not in (None, IMAGE_SIZE):
             raise ValueError(
                 f"--image-size must be {IMAGE_SIZE} for {NAME} (its goal images), "
@@ -208,6 +212,7 @@ class UR5TableWorld(GoalFileWorld):
             instruction=instruction,
             boxes=request.oracle,
             arm=arm,
+            vlm_image_size=request.vlm_image_size,
         )
         task = Task(request.task, instruction, goals.goal_images[j])
         details: dict[str, Any] = {

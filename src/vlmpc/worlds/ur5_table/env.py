@@ -86,6 +86,7 @@ __all__ = [
     "ORACLE_GUIDES",
     "TASKS",
     "UR5TableEnv",
+    "check_vlm_image_size",
     "instructions",
     "tablecloth_for_trial",
 ]
@@ -108,6 +109,9 @@ class UR5TableEnv(MujocoEnv):
         towel: "flex" (the world's towel: a deformable cloth, `ur5_table.cloth`) or
             "articulated" (rigid strips on hinges with a raised fold, the towel before
             2026-12-24); in the tasks with a towel only.
+        vlm_image_size: side of a second frame of the same camera for the VLM, in
+            (image_size, 640], its segmentation the boxes' source (boxes stay in observation
+            pixels, now fractional); None: the VLM is shown the observation.
     """
 
     action_space = TOOL_SPACE
@@ -126,10 +130,12 @@ class UR5TableEnv(MujocoEnv):
         offsamples: int = 0,
         arm: ArmModel | None = None,
         towel: str = "flex",
+        vlm_image_size: int | None = None,
     ) -> None:
         self.task = check_task(task)
         if not 32 <= image_size <= 512:
             raise ValueError(f"image_size must be in [32, 512], got {image_size}")
+        check_vlm_image_size(vlm_image_size, image_size)
         check_tablecloth(tablecloth)
         if instruction is not None and task_for_instruction(instruction) != task:
             raise ValueError(f"instruction {instruction!r} asks for another task than {task}")
@@ -138,6 +144,7 @@ class UR5TableEnv(MujocoEnv):
         if towel not in TOWEL_KINDS:
             raise ValueError(f"towel must be one of {TOWEL_KINDS}, got {towel!r}")
         super().__init__(image_size)
+        self.vlm_image_size = vlm_image_size
         self.towel = towel
         self.objects = OBJECTS[task]
         self.substeps, self.ramp = substeps, max(1, round(substeps * RAMP_SUBSTEPS / SUBSTEPS))
@@ -423,12 +430,19 @@ class UR5TableEnv(MujocoEnv):
         """A larger frame for videos, uint8 (size, size, 3)."""
         return self.render(size)
 
+    def render_vlm(self) -> np.ndarray | None:
+        """The VLM's frame, uint8 (V, V, 3), or None without ``vlm_image_size``."""
+        return None if self.vlm_image_size is None else self.render(self.vlm_image_size)
+
     def boxes(self) -> dict[str, Box]:
-        """Boxes (xyxy pixels of the observation) of the visible entities, from segmentation."""
-        return segmentation_boxes(
-            self._segmentation((self.image_size, self.image_size)),
-            self._entities,
-        )
+        """Boxes (xyxy pixels of the observation) of the visible entities, from the
+        segmentation of the frame the VLM is shown (fractional pixels when it is larger)."""
+        side = self.vlm_image_size or self.image_size
+        boxes = segmentation_boxes(self._segmentation((side, side)), self._entities)
+        if side == self.image_size:
+            return boxes
+        k = self.image_size / side
+        return {n: b.scale(k, k) for n, b in boxes.items()}
 
     def coverage(self, entity: str) -> np.ndarray:
         """(H, W) float32, 1 where ``entity`` (an object or "end_effector") is visible in the
@@ -444,3 +458,12 @@ class UR5TableEnv(MujocoEnv):
 
     def close(self) -> None:
         self._frames.close()
+
+
+def check_vlm_image_size(vlm_image_size: int | None, image_size: int) -> None:
+    """Refuses a VLM frame side outside (image_size, 640], naming ``--vlm-image-size``."""
+    if vlm_image_size is not None and not image_size < vlm_image_size <= 640:
+        raise ValueError(
+            f"--vlm-image-size must be in ({image_size}, 640] (larger than the observation's "
+            f"{image_size} px) or unset, got {vlm_image_size}"
+        )
