@@ -156,7 +156,11 @@ class RunOptions:
     )
     vlm_image_size: int | None = field(
         default=None,
-        metadata=_opt("side (px) of a larger frame of the camera for the VLM (default: none)"),
+        metadata=_opt(
+            "side (px) of a larger frame of the camera for the VLM (worlds that render one)",
+            metavar="PX",
+            shown="the observation",
+        ),
     )
     view: str | None = field(
         default=None,
