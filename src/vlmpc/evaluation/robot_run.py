@@ -32,7 +32,7 @@ from typing import TYPE_CHECKING, Any
 import numpy as np
 
 from vlmpc.evaluation.options import EpisodeConfig, RobotOptions
-from vlmpc.robots.cameras.frames import vlm_frame
+from vlmpc.robots.cameras.frames import VLM_MAX_SIDE, vlm_frame
 from vlmpc.robots.env import RobotEnv
 from vlmpc.types import GOAL_STEP, Observation, PlanResult, Task
 
@@ -131,7 +131,7 @@ def check_robot_options(config: EpisodeConfig, has_goal_image: bool) -> None:
     if config.vlm_image_size is not None:
         raise ValueError(
             "--vlm-image-size renders a simulated camera: on a robot the VLM is shown the "
-            "camera's own frame (up to 1024 px on its longer side)"
+            f"camera's own frame (up to {VLM_MAX_SIDE} px on its longer side)"
         )
     if config.predictor != "dmvfn":
         raise ValueError("--predictor simulator needs a simulator: a robot runs --predictor dmvfn")
