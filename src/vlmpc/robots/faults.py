@@ -111,20 +111,21 @@ class FrozenFramesInjector(FaultInjector):
 
     def __init__(self, robot: Robot, after: int = 0) -> None:
         super().__init__(robot, after)
-        self._frozen: np.ndarray | None = None
-        self._frozen_vlm: np.ndarray | None = None
+        self._frozen: RobotObservation | None = None  # the last good frames (copies)
 
     def observe(self) -> RobotObservation:
         obs = self.robot.observe()
-        if not self._faulty():
-            self._frozen = obs.image.copy()
-            self._frozen_vlm = None if obs.vlm_image is None else obs.vlm_image.copy()
-            return obs
-        if self._frozen is None:
-            self._frozen = obs.image.copy()
-            self._frozen_vlm = None if obs.vlm_image is None else obs.vlm_image.copy()
-        vlm = None if self._frozen_vlm is None else self._frozen_vlm.copy()
-        return replace(obs, image=self._frozen.copy(), vlm_image=vlm)
+        faulty = self._faulty()
+        if not faulty or self._frozen is None:
+            self._frozen = _frames_copy(obs)
+        return _frames_copy(obs, self._frozen) if faulty else obs
+
+
+def _frames_copy(obs: RobotObservation, frames: RobotObservation | None = None) -> RobotObservation:
+    """``obs`` with copies of the frames (image, VLM image) of ``frames`` (default: its own)."""
+    src = obs if frames is None else frames
+    vlm = None if src.vlm_image is None else src.vlm_image.copy()
+    return replace(obs, image=src.image.copy(), vlm_image=vlm)
 
 
 class DroppedActionsInjector(FaultInjector):
