@@ -457,3 +457,32 @@ def test_phi_c_on_the_goal_image_is_asked_once_per_sub_goal() -> None:
     other = replace(task, goal_image=task.goal_image[::-1].copy(), goal_view=None)
     _plan(planner, obs, other)  # another goal image is another question
     assert vlm.calls["localize"] == 5
+
+
+class _ShiftingVLM(ToyOracleVLM):
+    """The toy oracle whose sub-goal box is 3 px further right from the second reply on."""
+
+    def localize(self, obs: Observation, task: Task) -> Localization:
+        reply = super().localize(obs, task)
+        if self.calls["localize"] < 2 or reply.subgoal is None:
+            return reply
+        s = reply.subgoal
+        return replace(reply, subgoal=Box(s.x1 + 3, s.y1, s.x2 + 3, s.y2))
+
+
+@pytest.mark.parametrize("alpha", [1.0, 0.5])
+def test_box_fusion_blends_the_reply_with_the_carried_box(alpha: float) -> None:
+    env = ToyPointEnv(with_obstacle=True)
+    obs = env.reset(seed=0)
+    vlm = _ShiftingVLM(w_pixel=0.5)
+    cfg = PlannerConfig(sampling=SAMPLING)
+    cfg = replace(cfg, fusion=replace(cfg.fusion, reply_weight=alpha, gate=2.0))
+    planner = build_planner(cfg, vlm, ToyPredictor(env), env.action_space)
+    task, rng, past = env.goal_task(), np.random.default_rng(0), np.zeros((2, 2))
+    first, mu = planner.plan(obs, obs.image, past, task, planner.initial_mu_sub(), rng)
+    second, _ = planner.plan(obs, obs.image, past, task, mu, rng)  # the same frame again
+    assert first.localization is not None and second.localization is not None
+    x0 = first.localization.subgoal.center[0]  # type: ignore[union-attr]
+    x1 = second.localization.subgoal.center[0]  # type: ignore[union-attr]
+    # α = 1: the reply as it is (+3 px); α = 0.5: halfway between it and the carried box
+    assert x1 - x0 == pytest.approx(3.0 * alpha, abs=0.35)

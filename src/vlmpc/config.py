@@ -31,6 +31,7 @@ __all__ = [
     "METHODS",
     "PRESETS",
     "CostConfig",
+    "FusionConfig",
     "PlannerConfig",
     "SamplingConfig",
     "TrackerConfig",
@@ -292,6 +293,44 @@ class CostConfig:
 
 
 @dataclass(frozen=True)
+class FusionConfig:
+    """Temporal fusion of φ_C's boxes across control steps (ours; `vlmpc.fusion`).
+
+    Attributes:
+        reply_weight: α, the share of φ_C's new box in the fused box, in (0, 1]: b_t =
+            α·b̂_t + (1 − α)·(b_{t-1} tracked onto O_t). 1 = each reply as it is (the paper).
+        gate: a reply whose centre lies further than this many box sizes from the carried box
+            is taken for another object, and the carried box kept (> 0).
+        max_age: steps in a row a carried box may stand in for a missing or far reply (>= 0);
+            after that the reply is taken as a new track, or a missing entity dropped.
+    """
+
+    reply_weight: float = 1.0
+    gate: float = 1.0
+    max_age: int = 2
+
+    def __post_init__(self) -> None:
+        _check(
+            0.0 < self.reply_weight <= 1.0,
+            "FusionConfig.reply_weight (α)",
+            "in (0, 1]",
+            self.reply_weight,
+        )
+        _check(
+            math.isfinite(self.gate) and self.gate > 0,
+            "FusionConfig.gate",
+            "finite and > 0 (box sizes)",
+            self.gate,
+        )
+        _check(
+            isinstance(self.max_age, int) and 0 <= self.max_age <= 100,
+            "FusionConfig.max_age",
+            "an integer in [0, 100]",
+            self.max_age,
+        )
+
+
+@dataclass(frozen=True)
 class PlannerConfig:
     """One planning step (Algorithm 1) and its ablations.
 
@@ -314,6 +353,7 @@ class PlannerConfig:
             task's end, not the place, so its pixel cost pulls the arm past the waypoint.
             None: φ_D's answer is used as it is (the paper's rule). Not applied to "vlmpc-pd"
             (w_D = 1 by definition; φ_C is not asked).
+        fusion: temporal fusion of φ_C's boxes across steps (ours; off by default: α = 1).
         pixel_weight_cap: cap on w_D at every step (ours; None: the paper's rule). φ_D answers
             w_D = 1 for a one-stage goal-image task, which drops C_VLM, and on RoboDesk's
             buttons the predicted pixel cost cannot see the press (`vlmpc bench ranking`,
@@ -325,6 +365,7 @@ class PlannerConfig:
     sampling: SamplingConfig = field(default_factory=SamplingConfig)
     tracker: TrackerConfig = field(default_factory=TrackerConfig)
     cost: CostConfig = field(default_factory=CostConfig)
+    fusion: FusionConfig = field(default_factory=FusionConfig)
     mppi_gamma: float = 0.05
     rs_drop_mu_sub: bool = False
     place_pixel_weight: float | None = None

@@ -5,7 +5,10 @@
 ``CostConfig.guide_weight`` λ > 0 plus λ·D̂, the samples' distance from μ_t) → n* →
 execute S_t[n*, 0], μ_sub ← mean of S_t[n*, 1:] (the BEST sequence). It is pure: it receives the
 observation, the previous frame, the two executed actions, the task, μ_sub and a generator, and
-returns a ``PlanResult`` and the next μ_sub; it builds nothing and does no I/O.
+returns a ``PlanResult`` and the next μ_sub; it builds nothing and does no I/O. Its one memory
+besides μ_sub is the optional box fusion (``PlannerConfig.fusion``, `vlmpc.fusion`): φ_C's reply
+blended with last step's boxes carried onto O_t, used only while ``prev_image`` is the frame
+those boxes were measured on.
 
 Ablations (``PlannerConfig.method``), each changing exactly one thing:
 
@@ -51,6 +54,7 @@ from vlmpc.cost import (
     goal_box_cost,
     squared_pixel_cost,
 )
+from vlmpc.fusion import BoxFusion
 from vlmpc.planner_parts import AllSamplesInvalidError, Clock, report_invalid, rollout
 from vlmpc.prediction.predictor import Predictor
 from vlmpc.sampling import GaussianSampler, mean_pool_remaining
@@ -136,6 +140,7 @@ class VLMPCPlanner:
         predictor: V_t from the context and S_t.
         tracker: boxes through V_t.
         cost: eqs. 8, 12, 15.
+        fusion: φ_C's boxes fused across steps (`vlmpc.fusion`); None: each reply as it is.
     """
 
     queries_direction = True
@@ -148,6 +153,7 @@ class VLMPCPlanner:
         predictor: Predictor,
         tracker: Tracker,
         cost: HierarchicalCost,
+        fusion: BoxFusion | None = None,
     ) -> None:
         if config.method == "vp2-mppi":
             raise ValueError("VLMPCPlanner does not run method 'vp2-mppi'; use MPPIPlanner")
@@ -157,6 +163,7 @@ class VLMPCPlanner:
         self.predictor = predictor
         self.tracker = tracker
         self.cost = cost
+        self.fusion = fusion
         self.action_space = sampler.action_space
         self._goal_replies: dict[tuple[object, ...], Localization] = {}  # φ_C on G, by question
 
@@ -321,6 +328,9 @@ class VLMPCPlanner:
             loc = self.vlm.localize(obs, task)
             if loc.fallback:
                 fallbacks.append(f"localize: {loc.fallback}")
+            if self.fusion is not None:  # b_t = α·b̂_t + (1 − α)·b_{t-1} carried onto O_t
+                loc, kept = self.fusion.fuse(loc, obs.image, prev_image, past_actions[-1])
+                notes.extend(kept)
             try:
                 boxes, names = localization_boxes(loc)
                 subgoal_fixed = loc.subgoal_fixed
@@ -512,11 +522,8 @@ def build_planner(
         return MPPIPlanner(config, sampler, predictor)
     if vlm is None:
         raise ValueError(f"method {config.method!r} needs a VLM; only 'vp2-mppi' runs without one")
+    tracker = tracker or build_tracker(config.tracker)
+    fusion = BoxFusion(config.fusion, tracker) if config.fusion.reply_weight < 1.0 else None
     return VLMPCPlanner(
-        config,
-        vlm,
-        sampler,
-        predictor,
-        tracker or build_tracker(config.tracker),
-        cost or HierarchicalCost(config.cost),
+        config, vlm, sampler, predictor, tracker, cost or HierarchicalCost(config.cost), fusion
     )
