@@ -225,6 +225,20 @@ def test_factory_builds_the_synthetic_vlm_for_each_world() -> None:
         make_vlm("synthetic:perfect", world="toy")
 
 
+def test_a_spec_may_set_single_rates_and_its_label_says_so() -> None:
+    vlm = make_vlm("synthetic:gpt4o?center_jitter=0&scale_error=0&seed=2", world="robodesk")
+    assert isinstance(vlm, SyntheticVLM) and vlm.seed == 2
+    assert vlm.rates.center_jitter == vlm.rates.scale_error == 0.0
+    assert vlm.rates.sign_flip == 0.1  # the rest is gpt4o's
+    assert vlm.spec == "synthetic:gpt4o?center_jitter=0&scale_error=0"
+    text = describe_synthetic(vlm.spec)
+    assert "center_jitter 0," in text and "set by the spec" in text
+    with pytest.raises(ValueError, match="miss_rate must be a probability"):
+        make_vlm("synthetic:gpt4o?miss_rate=1.5", world="robodesk")
+    with pytest.raises(ValueError, match="sign_flip must be a number"):
+        make_vlm("synthetic:gpt4o?sign_flip=often", world="robodesk")
+
+
 def test_unknown_task_is_a_configuration_error() -> None:
     with pytest.raises(SightError, match="unknown task"):
         _vlm().propose_direction(_obs(1, {}), Task("juggle", instruction="juggle"), SPACE)

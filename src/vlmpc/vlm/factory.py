@@ -5,7 +5,8 @@ Specs::
     oracle                          privileged stand-in (default; no key, no network)
     synthetic:gpt4o                 offline VLM that sees only pixels and words, with the error
                                     rates of a preset: perfect, gpt4o, qwen25vl, or PRESETxK
-                                    (e.g. qwen25vlx2); options ?seed=N (default 0)
+                                    (e.g. qwen25vlx2); options ?seed=N (default 0) and
+                                    any rate, e.g. ?center_jitter=0&scale_error=0
     openai:gpt-4o                   OpenAI (OPENAI_API_KEY)
     vllm:Qwen/Qwen2.5-VL-7B-Instruct@http://host:8000/v1   vLLM (VLLM_API_KEY or none)
     ollama:qwen2.5vl:7b             Ollama on localhost:11434 (model names may contain ':')
@@ -90,19 +91,22 @@ def is_local(spec: str) -> bool:
 
 def _synthetic(rest: str, options: dict[str, str], world: str | None) -> VLM:
     from vlmpc.vlm.synthetic import SyntheticVLM
+    from vlmpc.vlm.synthetic_errors import preset, with_rates
 
     if world is None:
         raise ValueError("--vlm synthetic:PRESET needs a simulated world (--env)")
-    unknown = sorted(set(options) - {"seed"})
-    if unknown:
-        raise ValueError(f"unknown synthetic VLM option {unknown[0]!r}; options: seed")
     try:
         seed = int(options.get("seed", "0"))
     except ValueError:
         raise ValueError(
             f"synthetic VLM option seed must be an integer, got {options['seed']!r}"
         ) from None
-    return SyntheticVLM(world, rest or "perfect", seed=seed)
+    name = (rest or "perfect").strip().lower()
+    changed = {k: v for k, v in options.items() if k != "seed"}
+    rates = with_rates(preset(name), changed)
+    if changed:  # the label keeps the changes, so that records name what ran
+        name += "?" + "&".join(f"{k}={v}" for k, v in sorted(changed.items()))
+    return SyntheticVLM(world, rates, seed=seed, name=name)
 
 
 def parse_spec(spec: str) -> tuple[str, str, dict[str, str]]:

@@ -34,12 +34,13 @@ from __future__ import annotations
 import zlib
 from dataclasses import dataclass, field
 from typing import Any
+from urllib.parse import parse_qsl
 
 import numpy as np
 
 from vlmpc.types import GOAL_STEP, ActionSpace, Box, Observation, Task
 from vlmpc.vlm.base import CostWeight, DirectionProposal, Localization, VLMStats
-from vlmpc.vlm.synthetic_errors import ErrorRates, preset
+from vlmpc.vlm.synthetic_errors import ErrorRates, preset, with_rates
 from vlmpc.vlm.synthetic_sight import Stage, TaskSight, WorldSight, load_sight
 
 __all__ = ["SyntheticVLM", "describe_synthetic"]
@@ -412,8 +413,9 @@ class SyntheticVLM:
 
 def describe_synthetic(spec: str) -> str:
     """A human label of a ``synthetic:<preset>`` spec, with its rates (for records)."""
-    name = spec.strip().partition(":")[2].partition("?")[0] or "perfect"
-    rates = preset(name)
+    name, _, query = spec.strip().partition(":")[2].partition("?")
+    changed = {k: v for k, v in parse_qsl(query) if k != "seed"}
+    rates = with_rates(preset(name or "perfect"), changed)
     shown = ", ".join(
         f"{k} {v:g}" for k, v in rates.as_dict().items() if k != "source" and isinstance(v, float)
     )

@@ -32,13 +32,14 @@ figure when one is found, and cite it there.
 
 from __future__ import annotations
 
+from collections.abc import Mapping
 from dataclasses import asdict, dataclass, field, replace
 
 import numpy as np
 
 from vlmpc.types import Box
 
-__all__ = ["PRESETS", "ErrorRates", "preset"]
+__all__ = ["PRESETS", "RATE_FIELDS", "ErrorRates", "preset", "with_rates"]
 
 W_CHOICES = (0.0, 0.5, 1.0)
 
@@ -256,3 +257,27 @@ def preset(name: str) -> ErrorRates:
         f"unknown synthetic VLM preset {name!r}; presets: {', '.join(PRESETS)} "
         "(or PRESETxK, e.g. qwen25vlx2, to scale every rate by K)"
     )
+
+
+RATE_FIELDS: tuple[str, ...] = tuple(f for f in ErrorRates.__dataclass_fields__ if f != "source")
+
+
+def with_rates(rates: ErrorRates, overrides: Mapping[str, str]) -> ErrorRates:
+    """``rates`` with some fields set from text (the spec's ``?center_jitter=0&...``), e.g. to
+    see what one error costs. Unknown names and values out of range raise a ValueError naming
+    the option."""
+    if not overrides:
+        return rates
+    values: dict[str, float] = {}
+    for name, text in overrides.items():
+        if name not in RATE_FIELDS:
+            raise ValueError(
+                f"unknown synthetic VLM option {name!r}; options: seed, {', '.join(RATE_FIELDS)}"
+            )
+        try:
+            values[name] = float(text)
+        except ValueError:
+            message = f"synthetic VLM option {name} must be a number, got {text!r}"
+            raise ValueError(message) from None
+    shown = ", ".join(f"{k} {v:g}" for k, v in sorted(values.items()))
+    return replace(rates, **values, source=f"{rates.source} (set by the spec: {shown})")
