@@ -36,14 +36,8 @@ def test_presets() -> None:
     assert vp2.method == "vp2-mppi" and vp2.sampling.sigma == (0.5, 0.5, 0.5, 0.1, 0.1)
     assert vp2.mppi_gamma == 0.05 and vp2.sampling.ar_beta == 0.5
     assert paper.with_method("vlmpc-pd").method == "vlmpc-pd"
-    # box fusion where it was measured (RoboDesk, cpu); the paper's rule elsewhere
-    assert cpu.fusion.reply_weight == 0.5
-    assert (
-        paper.fusion.reply_weight
-        == vp2.fusion.reply_weight
-        == preset("ur5").fusion.reply_weight
-        == 1.0
-    )
+    # box fusion is a flag: no preset ships it (docs/results/synthetic/, "Box fusion")
+    assert all(preset(n).fusion.reply_weight == 1.0 for n in ("paper", "cpu", "vp2", "ur5"))
     with pytest.raises(ValueError, match="preset name"):
         preset("fast")
 

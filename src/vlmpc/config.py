@@ -13,10 +13,9 @@ Presets (``preset(name)``):
   which keeps one RoboDesk step within 3 s (VLM latency not included). It adds the goal-box
   term at κ = 1 (``CostConfig.goal_box_weight``; the paper's cost has none): chosen with
   `synthetic:gpt4o` on RoboDesk's buttons, tuning instances 0–5, against κ = 0, 0.5 and 3
-  (`docs/results/synthetic/`, "The goal-box term"). It fuses φ_C's boxes across steps at
-  α = 0.5 (``FusionConfig.reply_weight``; the paper takes each reply as is): chosen with
-  `synthetic:gpt4o` on RoboDesk's tuning instances 0–9, against α = 1 and 0.3
-  (`docs/results/synthetic/`, "Box fusion").
+  (`docs/results/synthetic/`, "The goal-box term"). It does not fuse φ_C's boxes across steps
+  (``FusionConfig.reply_weight`` = 1): α = 0.5 won on RoboDesk's tuning instances 0–9 with
+  `synthetic:gpt4o` and lost on the report set (`docs/results/synthetic/`, "Box fusion").
 - ``"vp2"``: the VP² MPPI baseline (REFERENCE.md §1): N = 200, T = 10, γ = 0.05,
   σ = [0.5, 0.5, 0.5, 0.1, 0.1] (RoboDesk's five axes), AR(1) β = 0.5.
 - World presets: a world registers its own (e.g. the block board's "board", for actions in
@@ -409,7 +408,6 @@ def preset(name: str) -> PlannerConfig:
         return PlannerConfig(
             sampling=SamplingConfig(num_samples=40, horizon=4, sigma=(0.5,), ar_beta=0.5),
             cost=CostConfig(goal_box_weight=1.0),
-            fusion=FusionConfig(reply_weight=0.5),
         )
     if name == "vp2":
         return PlannerConfig(

@@ -21,19 +21,13 @@ HERE = Path(__file__).resolve().parent
 LEVELS = ("perfect", "gpt4o", "qwen25vl", "qwen25vlx2")
 ROWS = {
     "vlmpc": "VLMPC (shipped preset)",
-    "vlmpc-a1": "VLMPC without box fusion (α = 1)",
     "guide": "VLMPC, trusted-guide settings",
-    "guide-a1": "VLMPC, trusted-guide settings, α = 1",
     "pd": "VLMPC-PD (pixel cost only)",
     "vs": "VLMPC-VS (knowledge cost only)",
-    "vs-a1": "VLMPC-VS, α = 1",
     "rs": "VLMPC-rs (random sampling)",
-    "rs-a1": "VLMPC-rs, α = 1",
     "direction": "the VLM's direction alone",
     "mppi": "VP²-MPPI (no VLM)",
 }
-# rows of the table only: the plot keeps one line a method (and VLMPC's own α = 1 line)
-TABLE_ONLY = ("guide-a1", "vs-a1", "rs-a1")
 
 
 Outcomes = dict[tuple[str, int], bool]
@@ -125,8 +119,7 @@ def world_table(root: Path) -> tuple[list[str], dict[str, list[float]]]:
         if all(t == "–" for t in texts):
             continue
         lines.append(f"| {label} | " + " | ".join(texts) + f" | {'; '.join(sorted(held))} |")
-        if row not in TABLE_ONLY:
-            curves[label] = ys
+        curves[label] = ys
     at_gpt4o = {row: per_task(cells.get((row, cell_level(row, "gpt4o")), {})) for row in ROWS}
     tasks = sorted({t for per in at_gpt4o.values() for t in per})
     lines += ["", "At the gpt4o level, per task:", ""]

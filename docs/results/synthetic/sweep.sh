@@ -12,8 +12,6 @@
 #              direction  the VLM's direction alone (N = 1, sigma = 0, a full sign step)
 #              pd | vs | rs  the ablations VLMPC-PD, -VS, -rs
 #              mppi       VP2-MPPI (asks no VLM: one cell, level "none")
-#              ROW-a1     vlmpc, guide, vs or rs without the box fusion (alpha = 1: each phi_C
-#                         reply as it is, the paper's rule; RoboDesk's cpu preset fuses)
 #   INSTANCES  report-set instances per task (default 10: instances 10-19)
 #   LEVELS     comma-separated synthetic presets (default perfect,gpt4o,qwen25vl,qwen25vlx2:
 #              no errors, the two calibrated presets, twice the worse one's rates)
@@ -23,9 +21,6 @@
 set -euo pipefail
 world=${1:?WORLD: robodesk or ur5_table}
 row=${2:?ROW: vlmpc, guide, direction, pd, vs, rs or mppi}
-base=${row%-a1}
-nofusion=()
-[ "$base" != "$row" ] && nofusion=(--planner.fusion.reply_weight 1)
 instances=${3:-10}
 levels=${4:-perfect,gpt4o,qwen25vl,qwen25vlx2}
 here=$(cd "$(dirname "$0")" && pwd)
@@ -40,25 +35,20 @@ robodesk)
   guide=(--config "$(realpath --relative-to="$PWD" "$here/../robodesk-blocks/blocks-guide.toml")") ;;
 ur5_table)
   args=(--suite ur5_table --tasks all)
-  if [ "$base" = guide ]; then  # the ur5 preset ships the guide prior: its vlmpc row is this one
+  if [ "$row" = guide ]; then  # the ur5 preset ships the guide prior: its vlmpc row is this one
     echo "ur5_table's preset already trusts the guide (lambda = 1): its guide row is the vlmpc row" >&2
     exit 2
   fi ;;
 *) echo "WORLD must be robodesk or ur5_table, got '$world'" >&2; exit 2 ;;
 esac
 
-case $base in
+case $row in
 vlmpc) method=(--method vlmpc) ;;
 guide) method=(--method vlmpc "${guide[@]}") ;;
 direction) method=(--method vlm-direction) ;;
-pd | vs | rs) method=(--method "vlmpc-$base") ;;
+pd | vs | rs) method=(--method "vlmpc-$row") ;;
 mppi) method=(--method vp2-mppi); levels=none ;;
 *) echo "ROW must be vlmpc, guide, direction, pd, vs, rs or mppi, got '$row'" >&2; exit 2 ;;
-esac
-case $row in
-direction-a1 | pd-a1 | mppi-a1)
-  echo "ROW $row: $base asks phi_C for no box it plans with; there is no fusion to turn off" >&2
-  exit 2 ;;
 esac
 
 IFS=, read -ra cells <<<"$levels"
@@ -68,6 +58,5 @@ for level in "${cells[@]}"; do
   out="runs/sweep/$world/$row/$level"
   echo "== $world $row $level -> $out"
   "$vlmpc" eval "${args[@]}" --instances "$instances" --first-instance 10 --seeds 1 \
-    "${method[@]}" "${nofusion[@]}" "${vlm[@]}" --predictor dmvfn --workers "$workers" \
-    --threads 1 --out "$out"
+    "${method[@]}" "${vlm[@]}" --predictor dmvfn --workers "$workers" --threads 1 --out "$out"
 done
