@@ -70,10 +70,6 @@ class BoxFusion:
     def active(self) -> bool:
         return self.config.reply_weight < 1.0
 
-    def reset(self) -> None:
-        """Forgets the carried boxes."""
-        self._memory = None
-
     def fuse(
         self,
         loc: Localization,
