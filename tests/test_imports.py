@@ -34,6 +34,7 @@ LAYERS: dict[str, int] = {
     "prediction": 2,
     "tracking": 2,
     "cost": 2,
+    "fusion": 2,  # φ_C's boxes across steps: uses the tracker, beside it
     "data": 2,
     "planner_parts": 3,
     "planner": 3,
