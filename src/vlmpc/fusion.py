@@ -29,12 +29,12 @@ import numpy as np
 import torch
 
 from vlmpc.config import FusionConfig
-from vlmpc.tracking import Tracker
+from vlmpc.tracking import Tracker, localization_names
 from vlmpc.types import Box, Localization
 
 __all__ = ["BoxFusion", "FusionConfig"]
 
-EFFECTOR = "end_effector"
+ROLES = ("effector", "subgoal")  # of the first two names; the rest are "interference"
 
 
 @dataclass
@@ -95,7 +95,7 @@ class BoxFusion:
             memory = None
         carried = self._carry(memory, image, last_action) if memory is not None else {}
         roles = _roles(loc)
-        subgoal = loc.subgoal_name or "subgoal"
+        subgoal = localization_names(loc)[1]
         for name, old in memory.boxes.items() if memory is not None else ():
             # a missed entity keeps its role, unless the reply gave that role to another one
             if name not in roles and old.role == "interference" and name != subgoal:
@@ -152,21 +152,20 @@ def _far(now: Box, before: Box, gate: float) -> bool:
 
 def _roles(loc: Localization) -> dict[str, tuple[Box | None, str]]:
     """Each entity the reply names: its box (None when missed) and its role."""
-    out: dict[str, tuple[Box | None, str]] = {EFFECTOR: (loc.end_effector, "effector")}
-    out[loc.subgoal_name or "subgoal"] = (loc.subgoal, "subgoal")
-    for i, box in enumerate(loc.interference):
-        given = loc.interference_names[i] if i < len(loc.interference_names) else ""
-        out.setdefault(given or f"interference_{i}", (box, "interference"))
+    boxes = (loc.end_effector, loc.subgoal, *loc.interference)
+    out: dict[str, tuple[Box | None, str]] = {}
+    for k, (name, box) in enumerate(zip(localization_names(loc), boxes, strict=True)):
+        out.setdefault(name, (box, ROLES[k] if k < len(ROLES) else "interference"))
     return out
 
 
 def _with_boxes(loc: Localization, fused: dict[str, _Carried]) -> Localization:
     """``loc`` with the fused boxes: the reply's entities in its order, then carried ones."""
-    subgoal = loc.subgoal_name or "subgoal"
+    effector, subgoal = localization_names(loc)[:2]
     others = [(n, c.box) for n, c in fused.items() if c.role == "interference"]
     return replace(
         loc,
-        end_effector=fused[EFFECTOR].box if EFFECTOR in fused else None,
+        end_effector=fused[effector].box if effector in fused else None,
         subgoal=fused[subgoal].box if subgoal in fused else None,
         interference=tuple(b for _, b in others),
         interference_names=tuple(n for n, _ in others),

@@ -523,7 +523,13 @@ def build_planner(
     if vlm is None:
         raise ValueError(f"method {config.method!r} needs a VLM; only 'vp2-mppi' runs without one")
     tracker = tracker or build_tracker(config.tracker)
-    fusion = BoxFusion(config.fusion, tracker) if config.fusion.reply_weight < 1.0 else None
+    fusion = BoxFusion(config.fusion, tracker)
     return VLMPCPlanner(
-        config, vlm, sampler, predictor, tracker, cost or HierarchicalCost(config.cost), fusion
+        config,
+        vlm,
+        sampler,
+        predictor,
+        tracker,
+        cost or HierarchicalCost(config.cost),
+        fusion if fusion.active else None,
     )

@@ -38,6 +38,7 @@ __all__ = [
     "build_tracker",
     "insert_fixed_box",
     "localization_boxes",
+    "localization_names",
 ]
 
 
@@ -85,6 +86,16 @@ def insert_fixed_box(result: TrackResult, k: int, box: Box, image: np.ndarray) -
     )
 
 
+def localization_names(loc: Localization) -> tuple[str, ...]:
+    """The names of a φ_C reply's entities in box order: "end_effector", the sub-goal's
+    (or "subgoal"), then each interference object's (or "interference_i")."""
+    names = ["end_effector", loc.subgoal_name or "subgoal"]
+    for i in range(len(loc.interference)):
+        given = loc.interference_names[i] if i < len(loc.interference_names) else ""
+        names.append(given or f"interference_{i}")
+    return tuple(names)
+
+
 def localization_boxes(loc: Localization) -> tuple[list[Box], tuple[str, ...]]:
     """The tracker's input from a φ_C reply: [e, s, *I] and their names.
 
@@ -93,11 +104,7 @@ def localization_boxes(loc: Localization) -> tuple[list[Box], tuple[str, ...]]:
     """
     if loc.end_effector is None or loc.subgoal is None:
         raise ValueError("Localization needs both end_effector and subgoal boxes to track")
-    names = ["end_effector", loc.subgoal_name or "subgoal"]
-    for i in range(len(loc.interference)):
-        given = loc.interference_names[i] if i < len(loc.interference_names) else ""
-        names.append(given or f"interference_{i}")
-    return [loc.end_effector, loc.subgoal, *loc.interference], tuple(names)
+    return [loc.end_effector, loc.subgoal, *loc.interference], localization_names(loc)
 
 
 def _check_videos(videos: torch.Tensor) -> tuple[int, int, int, int]:
