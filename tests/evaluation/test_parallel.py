@@ -8,8 +8,11 @@ so the skip below only spares a user who installed without it.
 from __future__ import annotations
 
 import json
+import os
+import signal
 import subprocess
 import sys
+import time
 from pathlib import Path
 from typing import Any
 
@@ -76,3 +79,60 @@ def test_two_node_ray_cluster_matches_process_pool(tmp_path: Path) -> None:
     ray_pids = {e["worker"]["pid"] for e in ray_eps.values()}
     pool_pids = {e["worker"]["pid"] for e in pool_eps.values()}
     assert len(ray_pids) == 2 and not ray_pids & pool_pids
+
+
+_STOPPED_DRIVER = """
+import os, sys, time
+from pathlib import Path
+from types import SimpleNamespace
+
+from vlmpc.evaluation.parallel import run_pool, stop_on_sigterm
+
+MARKS = Path(sys.argv[1])
+
+
+def slow_episode(spec, slots):
+    (MARKS / str(os.getpid())).write_text(spec.job.name)
+    time.sleep(300)
+    return {}
+
+
+class Log:
+    def write(self, event, **data):
+        pass
+
+
+if __name__ == "__main__":
+    specs = [SimpleNamespace(job=SimpleNamespace(name=f"job{i}")) for i in range(4)]
+    config = SimpleNamespace(workers=2, threads=1, vlm_concurrency=1)
+    with stop_on_sigterm():
+        run_pool(specs, config, slow_episode, lambda *a: None, Log())
+"""
+
+
+def _alive(pid: int) -> bool:
+    try:
+        os.kill(pid, 0)
+    except ProcessLookupError:
+        return False
+    return True
+
+
+def test_sigterm_on_the_driver_stops_its_workers(tmp_path: Path) -> None:
+    """A stopped `vlmpc eval` leaves no worker running its episode (they ran on for minutes)."""
+    script, marks = tmp_path / "driver.py", tmp_path / "marks"
+    script.write_text(_STOPPED_DRIVER)
+    marks.mkdir()
+    driver = subprocess.Popen([sys.executable, str(script), str(marks)], cwd=tmp_path)
+    deadline = time.monotonic() + 120
+    while len(list(marks.iterdir())) < 2:
+        assert driver.poll() is None and time.monotonic() < deadline, "workers never started"
+        time.sleep(0.2)
+    workers = [int(p.name) for p in marks.iterdir()]
+    driver.send_signal(signal.SIGTERM)
+    assert driver.wait(timeout=60) != 0  # interrupted, not finished
+    deadline = time.monotonic() + 20
+    while any(_alive(pid) for pid in workers) and time.monotonic() < deadline:
+        time.sleep(0.2)
+    assert not any(_alive(pid) for pid in workers)
+    assert len(list(marks.iterdir())) == 2  # the queued jobs never started

@@ -2,12 +2,18 @@
 
 Both run ``runner(spec, config.vlm_concurrency)`` for every spec in worker processes (each with
 ``config.threads`` torch threads) and hand each summary, or the error that ended the episode, to
-``finish`` in the driver, which writes the episode files.
+``finish`` in the driver, which writes the episode files. An interrupted driver (Ctrl-C, or the
+SIGTERM that `stop_on_sigterm` turns into one) stops its pool's workers before it ends, so no
+episode keeps running after its run (a rerun repeats the unfinished ones).
 """
 
 from __future__ import annotations
 
-from collections.abc import Callable
+import contextlib
+import multiprocessing
+import signal
+import threading
+from collections.abc import Callable, Iterator
 from concurrent.futures import FIRST_COMPLETED, Future, ProcessPoolExecutor, wait
 from typing import TYPE_CHECKING, Any
 
@@ -21,6 +27,25 @@ def init_worker(threads: int) -> None:
     torch.set_num_threads(threads)
 
 
+@contextlib.contextmanager
+def stop_on_sigterm() -> Iterator[None]:
+    """Within the block SIGTERM raises KeyboardInterrupt, as Ctrl-C does, so that cleanup in
+    ``finally`` runs (the default action ends the process at once). A no-op off the main thread,
+    where signals cannot be handled."""
+    if threading.current_thread() is not threading.main_thread():
+        yield
+        return
+    previous = signal.signal(signal.SIGTERM, _raise_interrupt)
+    try:
+        yield
+    finally:
+        signal.signal(signal.SIGTERM, previous)
+
+
+def _raise_interrupt(signum: int, frame: object) -> None:
+    raise KeyboardInterrupt(f"signal {signum}")
+
+
 def run_pool(
     specs: list[JobSpec],
     config: EvalConfig,
@@ -28,27 +53,49 @@ def run_pool(
     finish: Callable[[Job, dict[str, Any] | None, str | None], None],
     log: RunLog,
 ) -> None:
-    import multiprocessing
-
     context = multiprocessing.get_context("spawn")  # no forked GL contexts or torch threads
-    with ProcessPoolExecutor(
+    before = set(multiprocessing.active_children())
+    pool = ProcessPoolExecutor(
         config.workers, mp_context=context, initializer=init_worker, initargs=(config.threads,)
-    ) as pool:
-        running: dict[Future[dict[str, Any]], Job] = {}
-        queue = list(specs)
-        while queue or running:
-            while queue and len(running) < config.workers:
-                spec = queue.pop(0)
-                log.write("episode_start", job=spec.job.name)
-                running[pool.submit(runner, spec, config.vlm_concurrency)] = spec.job
-            finished, _ = wait(list(running), return_when=FIRST_COMPLETED)
-            for future in finished:
-                job = running.pop(future)
-                err = future.exception()
-                if err is not None:
-                    finish(job, None, f"{type(err).__name__}: {err}")
-                else:
-                    finish(job, future.result(), None)
+    )
+    try:
+        _drain_pool(pool, specs, config, runner, finish, log)
+    except BaseException:
+        # shutdown() would wait for the running episodes; a worker of a stopped run must not
+        # go on for minutes (or forever, waiting on a queue whose driver is gone)
+        pool.shutdown(wait=False, cancel_futures=True)
+        workers = [p for p in multiprocessing.active_children() if p not in before]
+        for worker in workers:
+            worker.terminate()
+        for worker in workers:
+            worker.join(timeout=10)
+        raise
+    pool.shutdown()
+
+
+def _drain_pool(
+    pool: ProcessPoolExecutor,
+    specs: list[JobSpec],
+    config: EvalConfig,
+    runner: Callable[[JobSpec, int], dict[str, Any]],
+    finish: Callable[[Job, dict[str, Any] | None, str | None], None],
+    log: RunLog,
+) -> None:
+    running: dict[Future[dict[str, Any]], Job] = {}
+    queue = list(specs)
+    while queue or running:
+        while queue and len(running) < config.workers:
+            spec = queue.pop(0)
+            log.write("episode_start", job=spec.job.name)
+            running[pool.submit(runner, spec, config.vlm_concurrency)] = spec.job
+        finished, _ = wait(list(running), return_when=FIRST_COMPLETED)
+        for future in finished:
+            job = running.pop(future)
+            err = future.exception()
+            if err is not None:
+                finish(job, None, f"{type(err).__name__}: {err}")
+            else:
+                finish(job, future.result(), None)
 
 
 def run_ray(

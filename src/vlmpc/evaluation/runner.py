@@ -53,7 +53,7 @@ from vlmpc.evaluation.options import (
     resolve_options,
     run_appearance,
 )
-from vlmpc.evaluation.parallel import init_worker, run_pool, run_ray
+from vlmpc.evaluation.parallel import init_worker, run_pool, run_ray, stop_on_sigterm
 from vlmpc.versions import environment_versions
 from vlmpc.vlm.factory import is_local
 from vlmpc.worlds import default_world, get_world
@@ -422,6 +422,23 @@ def run_eval(
         if on_done is not None:
             on_done(job, summary)
 
+    try:
+        with stop_on_sigterm():
+            _dispatch(specs, config, runner, finish, log)
+    except KeyboardInterrupt as stop:
+        log.write("run_interrupted", done=len(progress.done), signal=str(stop) or "SIGINT")
+        raise
+    log.write("run_end", done=len(progress.done), failed=len(progress.failed))
+    return progress
+
+
+def _dispatch(
+    specs: list[JobSpec],
+    config: EvalConfig,
+    runner: Callable[[JobSpec, int], dict[str, Any]],
+    finish: Callable[[Job, dict[str, Any] | None, str | None], None],
+    log: RunLog,
+) -> None:
     if config.ray_address is not None:
         run_ray(specs, config, runner, finish, log)
     elif config.workers == 1:
@@ -436,5 +453,3 @@ def run_eval(
                 finish(spec.job, summary, None)
     else:
         run_pool(specs, config, runner, finish, log)
-    log.write("run_end", done=len(progress.done), failed=len(progress.failed))
-    return progress
