@@ -59,7 +59,21 @@ def run_pool(
         config.workers, mp_context=context, initializer=init_worker, initargs=(config.threads,)
     )
     try:
-        _drain_pool(pool, specs, config, runner, finish, log)
+        running: dict[Future[dict[str, Any]], Job] = {}
+        queue = list(specs)
+        while queue or running:
+            while queue and len(running) < config.workers:
+                spec = queue.pop(0)
+                log.write("episode_start", job=spec.job.name)
+                running[pool.submit(runner, spec, config.vlm_concurrency)] = spec.job
+            finished, _ = wait(list(running), return_when=FIRST_COMPLETED)
+            for future in finished:
+                job = running.pop(future)
+                err = future.exception()
+                if err is not None:
+                    finish(job, None, f"{type(err).__name__}: {err}")
+                else:
+                    finish(job, future.result(), None)
     except BaseException:
         # shutdown() would wait for the running episodes; a worker of a stopped run must not
         # go on for minutes (or forever, waiting on a queue whose driver is gone)
@@ -71,31 +85,6 @@ def run_pool(
             worker.join(timeout=10)
         raise
     pool.shutdown()
-
-
-def _drain_pool(
-    pool: ProcessPoolExecutor,
-    specs: list[JobSpec],
-    config: EvalConfig,
-    runner: Callable[[JobSpec, int], dict[str, Any]],
-    finish: Callable[[Job, dict[str, Any] | None, str | None], None],
-    log: RunLog,
-) -> None:
-    running: dict[Future[dict[str, Any]], Job] = {}
-    queue = list(specs)
-    while queue or running:
-        while queue and len(running) < config.workers:
-            spec = queue.pop(0)
-            log.write("episode_start", job=spec.job.name)
-            running[pool.submit(runner, spec, config.vlm_concurrency)] = spec.job
-        finished, _ = wait(list(running), return_when=FIRST_COMPLETED)
-        for future in finished:
-            job = running.pop(future)
-            err = future.exception()
-            if err is not None:
-                finish(job, None, f"{type(err).__name__}: {err}")
-            else:
-                finish(job, future.result(), None)
 
 
 def run_ray(
