@@ -21,6 +21,7 @@ SRC = Path(__file__).resolve().parents[1] / "src" / "vlmpc"
 LAYERS: dict[str, int] = {
     "types": 0,
     "atomic": 0,
+    "interrupts": 0,
     "devices": 0,
     "versions": 0,
     "plugins": 0,

@@ -86,7 +86,8 @@ import os, sys, time
 from pathlib import Path
 from types import SimpleNamespace
 
-from vlmpc.evaluation.parallel import run_pool, stop_on_sigterm
+from vlmpc.evaluation.parallel import run_pool
+from vlmpc.interrupts import stop_on_sigterm
 
 MARKS = Path(sys.argv[1])
 

@@ -11,7 +11,6 @@ from __future__ import annotations
 
 import multiprocessing as mp
 import os
-import signal
 import sys
 import time
 from collections.abc import Callable
@@ -21,6 +20,7 @@ from typing import Any
 import numpy as np
 
 from vlmpc.data.episodes import Episode, EpisodeStore
+from vlmpc.interrupts import stop_on_sigterm
 from vlmpc.types import ActionSpace, Observation
 from vlmpc.worlds import CollectPolicy, default_world, get_world
 
@@ -179,35 +179,34 @@ def collect(root: str, cfg: CollectConfig, workers: int = 1, progress: bool = Tr
 
     # SIGTERM ends the driver through `finally`, which stops the workers; a finished episode is
     # already on disk and an unfinished one is never written, so a rerun resumes cleanly.
-    previous = signal.signal(signal.SIGTERM, _raise_interrupt)
     frames, running = 0, workers
-    try:
-        for p in procs:
-            p.start()
-        # Without a terminal (a background job's log) the bar draws nothing: log lines instead.
-        lines = progress and not sys.stderr.isatty()
-        log = _ProgressLog(todo, LOG_EVERY_S if lines else None)
-        with Progress(disable=not progress or lines) as bar:
-            job = bar.add_task("collecting episodes", total=todo)
-            while running:
-                item = queue.get()
-                if item is None:
-                    running -= 1
-                    continue
-                frames += int(item)
-                bar.advance(job)
-                log.episode(frames)
-        log.finish(frames)
-        for p in procs:
-            p.join()
-            if p.exitcode != 0:
-                raise RuntimeError(f"a collection worker failed with exit code {p.exitcode}")
-    finally:
-        signal.signal(signal.SIGTERM, previous)
-        for p in procs:
-            if p.is_alive():
-                p.terminate()
-                p.join(timeout=10)
+    with stop_on_sigterm():
+        try:
+            for p in procs:
+                p.start()
+            # Without a terminal (a background job's log) the bar draws nothing: log lines instead.
+            lines = progress and not sys.stderr.isatty()
+            log = _ProgressLog(todo, LOG_EVERY_S if lines else None)
+            with Progress(disable=not progress or lines) as bar:
+                job = bar.add_task("collecting episodes", total=todo)
+                while running:
+                    item = queue.get()
+                    if item is None:
+                        running -= 1
+                        continue
+                    frames += int(item)
+                    bar.advance(job)
+                    log.episode(frames)
+            log.finish(frames)
+            for p in procs:
+                p.join()
+                if p.exitcode != 0:
+                    raise RuntimeError(f"a collection worker failed with exit code {p.exitcode}")
+        finally:
+            for p in procs:
+                if p.is_alive():
+                    p.terminate()
+                    p.join(timeout=10)
     return frames
 
 
@@ -241,7 +240,3 @@ class _ProgressLog:
             file=sys.stderr,
             flush=True,
         )
-
-
-def _raise_interrupt(signum: int, frame: object) -> None:
-    raise KeyboardInterrupt(f"signal {signum}")

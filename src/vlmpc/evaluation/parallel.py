@@ -3,17 +3,14 @@
 Both run ``runner(spec, config.vlm_concurrency)`` for every spec in worker processes (each with
 ``config.threads`` torch threads) and hand each summary, or the error that ended the episode, to
 ``finish`` in the driver, which writes the episode files. An interrupted driver (Ctrl-C, or the
-SIGTERM that `stop_on_sigterm` turns into one) stops its pool's workers before it ends, so no
-episode keeps running after its run (a rerun repeats the unfinished ones).
+SIGTERM that `vlmpc.interrupts.stop_on_sigterm` turns into one) stops its pool's workers before
+it ends, so no episode keeps running after its run (a rerun repeats the unfinished ones).
 """
 
 from __future__ import annotations
 
-import contextlib
 import multiprocessing
-import signal
-import threading
-from collections.abc import Callable, Iterator
+from collections.abc import Callable
 from concurrent.futures import FIRST_COMPLETED, Future, ProcessPoolExecutor, wait
 from typing import TYPE_CHECKING, Any
 
@@ -25,25 +22,6 @@ def init_worker(threads: int) -> None:
     import torch
 
     torch.set_num_threads(threads)
-
-
-@contextlib.contextmanager
-def stop_on_sigterm() -> Iterator[None]:
-    """Within the block SIGTERM raises KeyboardInterrupt, as Ctrl-C does, so that cleanup in
-    ``finally`` runs (the default action ends the process at once). A no-op off the main thread,
-    where signals cannot be handled."""
-    if threading.current_thread() is not threading.main_thread():
-        yield
-        return
-    previous = signal.signal(signal.SIGTERM, _raise_interrupt)
-    try:
-        yield
-    finally:
-        signal.signal(signal.SIGTERM, previous)
-
-
-def _raise_interrupt(signum: int, frame: object) -> None:
-    raise KeyboardInterrupt(f"signal {signum}")
 
 
 def run_pool(

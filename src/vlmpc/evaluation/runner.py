@@ -53,7 +53,8 @@ from vlmpc.evaluation.options import (
     resolve_options,
     run_appearance,
 )
-from vlmpc.evaluation.parallel import init_worker, run_pool, run_ray, stop_on_sigterm
+from vlmpc.evaluation.parallel import init_worker, run_pool, run_ray
+from vlmpc.interrupts import stop_on_sigterm
 from vlmpc.versions import environment_versions
 from vlmpc.vlm.factory import is_local
 from vlmpc.worlds import default_world, get_world
