@@ -57,6 +57,25 @@ def test_full_step_result_and_mu_sub_from_the_best_sequence() -> None:
     )
 
 
+def test_elite_executes_the_mean_of_the_k_best_sequences() -> None:
+    _, obs, _, paper, task = _setup()
+    _, _, _, planner, _ = _setup(elite=3)
+    ref, _ = _plan(paper, obs, task)
+    res, next_mu_sub = _plan(planner, obs, task)
+    np.testing.assert_array_equal(res.samples, ref.samples)  # the same draws and costs
+    np.testing.assert_array_equal(res.total_cost, ref.total_cost)
+    best3 = res.samples[np.argsort(res.total_cost)[:3]].mean(axis=0)
+    np.testing.assert_allclose(res.action, best3[0])
+    np.testing.assert_allclose(next_mu_sub, best3[1:].mean(axis=0))
+    assert not np.allclose(res.action, ref.action)
+    assert res.chosen == ref.chosen  # n* is still recorded
+
+
+def test_elite_must_be_a_positive_integer() -> None:
+    with pytest.raises(ValueError, match=r"PlannerConfig\.elite"):
+        PlannerConfig(elite=0)
+
+
 def test_a_fixed_subgoal_is_not_tracked() -> None:
     class PlaceVLM(ToyOracleVLM):
         def localize(self, obs: Observation, task: Task) -> Localization:

@@ -10,6 +10,7 @@ from vlmpc.sampling import (
     GaussianSampler,
     binarise_gripper,
     combine_means,
+    elite_mean,
     guide_distance,
     mean_pool_remaining,
     sample_sequences,
@@ -183,3 +184,28 @@ def test_guide_distance_in_units_of_sigma_on_the_given_axes() -> None:
     np.testing.assert_allclose(guide_distance(samples, mu, np.array([0.0, 0.0, 1.0]), (0, 1)), 0)
     with pytest.raises(ValueError, match="samples must be"):
         guide_distance(samples[0], mu, sigma, (0,))
+
+
+def test_elite_mean_averages_the_k_cheapest_finite_sequences_and_votes_the_gripper() -> None:
+    samples = np.zeros((4, 2, 5))
+    samples[:, :, 0] = [[0.1, 0.2], [0.3, 0.4], [0.9, 0.9], [-0.5, -0.5]]
+    samples[:, :, 4] = [[1, 1], [-1, -1], [-1, -1], [1, 1]]
+    total = np.array([0.2, 0.1, np.inf, 0.3])
+    np.testing.assert_array_equal(elite_mean(samples, total, 1, DESK), samples[1])
+    two = elite_mean(samples, total, 2, DESK)
+    np.testing.assert_allclose(two[:, 0], [0.2, 0.3])
+    assert set(two[:, 4]) <= {1.0, -1.0}  # a tie (mean 0) snaps to open, as binarise_gripper
+    three = elite_mean(samples, total, 3, DESK)  # the inf sample is never averaged in
+    np.testing.assert_allclose(three[:, 0], [(0.1 + 0.3 - 0.5) / 3, (0.2 + 0.4 - 0.5) / 3])
+    np.testing.assert_array_equal(three[:, 4], [1.0, 1.0])  # two of three open
+    np.testing.assert_allclose(elite_mean(samples, total, 9, DESK), three)  # fewer than k valid
+
+
+def test_elite_mean_rejects_bad_input() -> None:
+    samples = np.zeros((3, 2, 5))
+    with pytest.raises(ValueError, match="k must be >= 1"):
+        elite_mean(samples, np.zeros(3), 0, DESK)
+    with pytest.raises(ValueError, match="total"):
+        elite_mean(samples, np.zeros(2), 1, DESK)
+    with pytest.raises(ValueError, match="finite"):
+        elite_mean(samples, np.full(3, np.inf), 1, DESK)

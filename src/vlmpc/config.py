@@ -361,6 +361,11 @@ class PlannerConfig:
             buttons the predicted pixel cost cannot see the press (`vlmpc bench ranking`,
             `docs/results/ranking/`): a cap keeps the effector's attraction to the sub-goal
             in the cost. Not applied to "vlmpc-pd".
+        elite: k, the number of lowest-cost sequences whose mean is executed (ours; 1 is the
+            paper's rule, S_t[n*, 0]). With k > 1 the executed action is the mean of the k best
+            valid sequences' first actions (the gripper snapped to open/closed) and μ_sub is
+            mean-pooled from their mean sequence: a noisy cost ranks the best few above the
+            rest more reliably than it picks the one best (`vlmpc bench ranking`).
     """
 
     method: Method = "vlmpc"
@@ -372,9 +377,16 @@ class PlannerConfig:
     rs_drop_mu_sub: bool = False
     place_pixel_weight: float | None = None
     pixel_weight_cap: float | None = None
+    elite: int = 1
 
     def __post_init__(self) -> None:
         _check(self.method in METHODS, "PlannerConfig.method", f"one of {METHODS}", self.method)
+        _check(
+            isinstance(self.elite, int) and self.elite >= 1,
+            "PlannerConfig.elite (k)",
+            "an integer >= 1",
+            self.elite,
+        )
         _check(
             self.place_pixel_weight is None or 0.0 <= self.place_pixel_weight <= 1.0,
             "PlannerConfig.place_pixel_weight",

@@ -3,7 +3,8 @@
 ``VLMPCPlanner.plan`` reads like Algorithm 1: φ_s → μ_VLM (eq. 2) → μ_t (eq. 3) → S_t → V_t
 (eqs. 5–7) → φ_D → φ_C + tracking (eq. 11) → C_P (eq. 8), C_VLM (eq. 12) → C (eq. 15; with
 ``CostConfig.guide_weight`` λ > 0 plus λ·D̂, the samples' distance from μ_t) → n* →
-execute S_t[n*, 0], μ_sub ← mean of S_t[n*, 1:] (the BEST sequence). It is pure: it receives the
+execute S_t[n*, 0], μ_sub ← mean of S_t[n*, 1:] (the BEST sequence; with ``PlannerConfig.elite``
+k > 1, ours, the mean sequence of the k best takes its place). It is pure: it receives the
 observation, the previous frame, the two executed actions, the task, μ_sub and a generator, and
 returns a ``PlanResult`` and the next μ_sub; it builds nothing and does no I/O. Its one memory
 besides μ_sub is the optional box fusion (``PlannerConfig.fusion``, `vlmpc.fusion`): φ_C's reply
@@ -57,7 +58,7 @@ from vlmpc.cost import (
 from vlmpc.fusion import BoxFusion
 from vlmpc.planner_parts import AllSamplesInvalidError, Clock, report_invalid, rollout
 from vlmpc.prediction.predictor import Predictor
-from vlmpc.sampling import GaussianSampler, mean_pool_remaining
+from vlmpc.sampling import GaussianSampler, elite_mean, mean_pool_remaining
 from vlmpc.tracking import (
     Tracker,
     TrackResult,
@@ -381,10 +382,14 @@ class VLMPCPlanner:
         report_invalid(breakdown.valid, notes)
 
         # n* = argmin C; execute S_t[n*, 0]; μ_sub ← mean of S_t[n*, 1:] (the best sequence).
+        # With PlannerConfig.elite k > 1 (ours): the mean sequence of the k best instead.
         chosen = int(np.argmin(total))
-        next_mu_sub = mean_pool_remaining(samples[chosen])
+        best = samples[chosen]
+        if self.config.elite > 1:
+            best = elite_mean(samples, total, self.config.elite, space)
+        next_mu_sub = mean_pool_remaining(best)
         result = PlanResult(
-            action=samples[chosen, 0].copy(),
+            action=best[0].copy(),
             chosen=chosen,
             mu_vlm=mu_vlm,
             mu_sub=mu_sub,

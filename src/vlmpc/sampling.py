@@ -25,6 +25,7 @@ __all__ = [
     "GaussianSampler",
     "binarise_gripper",
     "combine_means",
+    "elite_mean",
     "guide_distance",
     "mean_pool_remaining",
     "sample_sequences",
@@ -94,6 +95,30 @@ def mean_pool_remaining(best_sequence: np.ndarray) -> np.ndarray:
     if seq.shape[0] == 1:
         return seq[0].copy()
     return seq[1:].mean(axis=0)
+
+
+def elite_mean(
+    samples: np.ndarray, total: np.ndarray, k: int, action_space: ActionSpace
+) -> np.ndarray:
+    """The mean of the k lowest-cost sequences, (N, T, A) and (N,) -> (T, A).
+
+    Only finite costs count (an invalid sample has cost inf); with fewer than k of them, the
+    valid ones are averaged. The gripper axis is snapped to open/closed after averaging (a
+    majority vote of the elite). k = 1 is the best sequence itself.
+    """
+    if k < 1:
+        raise ValueError(f"k must be >= 1, got {k}")
+    samples = np.asarray(samples, dtype=np.float64)
+    total = np.asarray(total, dtype=np.float64)
+    if samples.ndim != 3 or total.shape != samples.shape[:1]:
+        raise ValueError(
+            f"samples must be (N, T, A) and total (N,), got {samples.shape} and {total.shape}"
+        )
+    finite = np.flatnonzero(np.isfinite(total))
+    if finite.size == 0:
+        raise ValueError("elite_mean needs at least one finite cost")
+    order = finite[np.argsort(total[finite], kind="stable")]
+    return binarise_gripper(samples[order[:k]].mean(axis=0), action_space)
 
 
 def guide_distance(
