@@ -364,8 +364,10 @@ class PlannerConfig:
         elite: k, the number of lowest-cost sequences whose mean is executed (ours; 1 is the
             paper's rule, S_t[n*, 0]). With k > 1 the executed action is the mean of the k best
             valid sequences' first actions (the gripper snapped to open/closed) and μ_sub is
-            mean-pooled from their mean sequence: a noisy cost ranks the best few above the
-            rest more reliably than it picks the one best (`vlmpc bench ranking`).
+            mean-pooled from their mean sequence. Tried because the predicted cost ranks the
+            candidates noisily (`vlmpc bench ranking`); k = 5 solved 22 of RoboDesk's 50
+            tuning starts against k = 1's 23 (`docs/results/synthetic/`), so presets keep 1.
+            Ignored by "vp2-mppi", which already executes a weighted mean.
     """
 
     method: Method = "vlmpc"
