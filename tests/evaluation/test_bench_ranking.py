@@ -83,5 +83,34 @@ def test_true_futures_reproduce_the_planners_costs(
     assert json.loads(out.read_text())["states"][0]["step"] == 1
 
 
+def test_driving_by_the_direction_ranks_two_costs_on_the_same_states(
+    monkeypatch: pytest.MonkeyPatch,
+) -> None:
+    """Two cost settings that pick differently: driven by the planner their episodes part after
+    step 1; driven by the VLM's direction they rank the same candidates at every step."""
+    monkeypatch.setenv("VLMPC_WORLDS", str(WORLD_FILE))
+    load_worlds()
+
+    def ranked(drive: str, guide_weight: float) -> list[RankedState]:
+        config = EpisodeConfig(
+            env="slide",
+            predictor="simulator",
+            num_samples=8,
+            horizon=2,
+            planner={"cost.guide_weight": guide_weight},
+        )
+        return rank_states(config, [1, 2, 3], drive=drive)
+
+    for drive, same_after_step_1 in (("planner", False), ("direction", True)):
+        a, b = ranked(drive, 0.0), ranked(drive, 5.0)
+        assert a[0].chosen != b[0].chosen  # the two costs disagree at the shared first state
+        np.testing.assert_array_equal(a[0].true_distance, b[0].true_distance)
+        pairs = zip(a[1:], b[1:], strict=True)
+        later = [np.array_equal(x.true_distance, y.true_distance) for x, y in pairs]
+        assert all(later) if same_after_step_1 else not any(later)
+    with pytest.raises(ValueError, match="--drive"):
+        rank_states(EpisodeConfig(env="slide", predictor="simulator"), [1], drive="oracle")
+
+
 def test_bad_steps_are_refused() -> None:
     assert main(["bench", "ranking", "--steps", "0,2"]) == 2

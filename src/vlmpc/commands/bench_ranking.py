@@ -9,6 +9,10 @@ instances start at 10 (the report set; 0–9 tune). Examples::
     vlmpc bench ranking --tasks push_red,flat_block_off_table --instances 2 --steps 1,4,7
     vlmpc bench ranking --vlm synthetic:gpt4o --tasks push_red --instances 1 --steps 1,2
     vlmpc bench ranking --env ur5_table --tasks put_banana --samples 20 --steps 2,6
+    vlmpc bench ranking --drive direction --checkpoint DIR --steps 1,3,5
+
+With ``--drive direction`` the VLM's direction alone acts between the ranked steps, so runs with
+two checkpoints (or two cost settings) rank the same candidates at the same states.
 """
 
 from __future__ import annotations
@@ -32,6 +36,13 @@ def add_arguments(p: argparse.ArgumentParser) -> None:
     )
     p.add_argument("--steps", default="1,4,7", help="planned steps to rank at (default 1,4,7)")
     p.add_argument("--json", default=None, help="write every state's metrics to this JSON file")
+    p.add_argument(
+        "--drive",
+        choices=("planner", "direction"),
+        default="planner",
+        help="who acts between ranked steps: the benched planner (default) or the VLM's "
+        "direction alone, so that two checkpoints or costs are ranked on the same states",
+    )
     add_config_flag(p)
     add_dataclass_flags(p, EpisodeConfig, exclude=("task", "instance", "max_steps"))
     add_planner_flags(p)
@@ -97,6 +108,7 @@ def run(args: argparse.Namespace) -> int:
             "tasks": tasks,
             "instances": [args.first_instance, args.first_instance + args.instances - 1],
             "steps": steps,
+            "drive": args.drive,
             "mean": summarise(states),
             "states": [
                 {
@@ -114,7 +126,7 @@ def run(args: argparse.Namespace) -> int:
     for task in tasks:
         for j in range(args.first_instance, args.first_instance + args.instances):
             config = EpisodeConfig(**{**fields, "task": task, "instance": j})
-            for s in rank_states(config, steps):
+            for s in rank_states(config, steps, drive=args.drive):
                 states.append(s)
                 row(s)
                 save()

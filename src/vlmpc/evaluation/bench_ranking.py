@@ -27,12 +27,19 @@ planner's pick (its true distance, as a fraction of the candidates' range, above
 to the pick a cost would make on true futures, and a random pick's (the mean over candidates).
 A cost that ranks candidates the wrong way shows as a negative correlation on true futures: the
 predictor is then not what fails.
+
+Who drives the episode (``drive``): "planner" executes the benched planner's pick, so the states
+after step 1 depend on its predictor and cost; "direction" executes the VLM's direction alone
+(μ_VLM, the `vlm-direction` baseline's action) and carries it as μ_sub, while the planner still
+plans and is ranked at every listed step. Nothing the episode does then depends on the predictor,
+the cost or the pick: two checkpoints or two cost settings are ranked on the same states, the same
+VLM replies and the same candidates.
 """
 
 from __future__ import annotations
 
 from collections.abc import Callable, Sequence
-from dataclasses import dataclass, field
+from dataclasses import dataclass, field, replace
 from typing import Any
 
 import numpy as np
@@ -43,11 +50,13 @@ from vlmpc.cost import goal_box_cost, pixel_cost
 from vlmpc.evaluation.compose import Episode, build_episode
 from vlmpc.evaluation.options import EpisodeConfig
 from vlmpc.planner import VLMPCPlanner, goal_box_pair
+from vlmpc.sampling import binarise_gripper
 from vlmpc.tracking import localization_boxes
 from vlmpc.types import Box, Observation, PlanResult, Task
 from vlmpc.worlds.env import Simulator
 
 __all__ = [
+    "DRIVERS",
     "IMAGE_DISTANCES",
     "RankedState",
     "rank_correlation",
@@ -59,6 +68,7 @@ __all__ = [
 EFFECTOR = "end_effector"  # the segmentation boxes' name of the effector in every world
 # Privileged positions that are not scene entities: the solver's waypoints, the effector's parts.
 _NOT_ENTITIES = ("subgoal", "tool_target", "finger", "hand_base")
+DRIVERS = ("planner", "direction")  # who chooses the executed action (module docstring)
 
 
 def _last_frame(videos: torch.Tensor, goal: np.ndarray, pool: int) -> torch.Tensor:
@@ -181,6 +191,7 @@ class _Probe:
         goal_positions: dict[str, Any],
         steps: set[int],
         on_state: Callable[[RankedState], None],
+        drive: str = "planner",
     ) -> None:
         planner = episode.planner
         if not isinstance(planner, VLMPCPlanner):
@@ -189,6 +200,7 @@ class _Probe:
         self.queries_direction = planner.queries_direction
         self.episode, self.sim, self.goal = episode, sim, goal_positions
         self.steps, self.on_state, self.step = steps, on_state, 0
+        self.drive = drive
         self.goal_effector: Box | None = None  # the effector's box in the goal frame
         episode.recorder.keep = True  # the predicted videos, for the other image distances
 
@@ -208,6 +220,10 @@ class _Probe:
         self.step += 1
         if self.step in self.steps:
             self.on_state(self._rank(obs, task, result))
+        if self.drive == "direction":  # μ_VLM as `vlm-direction` executes it, whatever was picked
+            space = self.inner.action_space
+            direction = binarise_gripper(space.clip(result.mu_vlm)[0], space)
+            return replace(result, action=direction), direction.copy()
         return result, next_mu_sub
 
     def _goal_effector(
@@ -302,9 +318,13 @@ def rank_states(
     config: EpisodeConfig,
     steps: Sequence[int],
     on_state: Callable[[RankedState], None] | None = None,
+    drive: str = "planner",
 ) -> list[RankedState]:
     """Runs the episode of ``config`` and ranks its candidates at the planned ``steps``
-    (1 = the first planned step); stops after the last of them."""
+    (1 = the first planned step); stops after the last of them. ``drive``: one of `DRIVERS`
+    (the module docstring)."""
+    if drive not in DRIVERS:
+        raise ValueError(f"--drive must be one of {DRIVERS}, got {drive!r}")
     world = config.world
     if not world.supports("copy"):
         raise ValueError(f"bench ranking needs a simulator copy; the {world.name} has none")
@@ -324,7 +344,7 @@ def rank_states(
             if on_state is not None:
                 on_state(state)
 
-        probe = _Probe(episode, sim, goal_positions, set(steps), keep)
+        probe = _Probe(episode, sim, goal_positions, set(steps), keep, drive)
         # the episode's own env renders the boxes its VLM sees (a copy may not); run_episode
         # resets it to the start state next
         goal_effector = episode.env.reset(state=episode.goal_state).privileged.boxes.get(EFFECTOR)
