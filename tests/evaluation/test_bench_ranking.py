@@ -110,6 +110,9 @@ def test_driving_by_the_direction_ranks_two_costs_on_the_same_states(
         assert all(later) if same_after_step_1 else not any(later)
     with pytest.raises(ValueError, match="--drive"):
         rank_states(EpisodeConfig(env="slide", predictor="simulator"), [1], drive="oracle")
+    rs = EpisodeConfig(env="slide", predictor="simulator", method="vlmpc-rs")
+    with pytest.raises(ValueError, match="vlmpc-rs drops it"):
+        rank_states(rs, [1], drive="direction")
 
 
 def test_bad_steps_are_refused() -> None:

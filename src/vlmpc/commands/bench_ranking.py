@@ -41,7 +41,8 @@ def add_arguments(p: argparse.ArgumentParser) -> None:
         choices=("planner", "direction"),
         default="planner",
         help="who acts between ranked steps: the benched planner (default) or the VLM's "
-        "direction alone, so that two checkpoints or costs are ranked on the same states",
+        "direction alone, so that two checkpoints or costs are ranked on the same states "
+        "(not with vlmpc-rs)",
     )
     add_config_flag(p)
     add_dataclass_flags(p, EpisodeConfig, exclude=("task", "instance", "max_steps"))

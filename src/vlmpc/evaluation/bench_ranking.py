@@ -33,7 +33,8 @@ after step 1 depend on its predictor and cost; "direction" executes the VLM's di
 (μ_VLM, the `vlm-direction` baseline's action) and carries it as μ_sub, while the planner still
 plans and is ranked at every listed step. Nothing the episode does then depends on the predictor,
 the cost or the pick: two checkpoints or two cost settings are ranked on the same states, the same
-VLM replies and the same candidates.
+VLM replies and the same candidates. It needs a method that samples around φ_s: "vlmpc-rs"
+records μ_VLM = 0 and is refused.
 """
 
 from __future__ import annotations
@@ -196,6 +197,12 @@ class _Probe:
         planner = episode.planner
         if not isinstance(planner, VLMPCPlanner):
             raise ValueError("bench ranking needs a VLMPC method (its cost is what is ranked)")
+        if drive == "direction" and planner.config.method == "vlmpc-rs":
+            # rs records μ_VLM = 0, so the arm would stand still: nothing would be ranked
+            raise ValueError(
+                "--drive direction needs a method that samples around φ_s (vlmpc, vlmpc-pd, "
+                "vlmpc-vs); vlmpc-rs drops it"
+            )
         self.inner: VLMPCPlanner = planner
         self.queries_direction = planner.queries_direction
         self.episode, self.sim, self.goal = episode, sim, goal_positions
