@@ -12,6 +12,8 @@ The contract (`vlmpc.robots.base`):
 - Errors: `RobotError`; `ConnectionRefused` names host, port and what to check; `SafetyStop`
   names the check that fired and its values; `StopSignal` (`StopSigint`, `StopSigterm`) ends a
   run that a signal stopped.
+- `RobotWrapper`: a Robot that forwards the contract to another; `SafeRobot`, `DryRunRobot` and
+  the fault injectors override what they change.
 
 Modules: ``registry`` (`RobotSpec`, `register`, `get_robot`, `make_robot`: every robot
 registers itself; plugins through the entry-point group ``vlmpc.robots`` or ``VLMPC_ROBOTS``),
@@ -38,6 +40,7 @@ from vlmpc.robots.base import (
     Robot,
     RobotError,
     RobotObservation,
+    RobotWrapper,
     SafetyStop,
 )
 from vlmpc.robots.limits import UR5_TABLETOP, Intervention, SafetyConfig
@@ -53,6 +56,7 @@ __all__ = [
     "Robot",
     "RobotError",
     "RobotObservation",
+    "RobotWrapper",
     "SafeRobot",
     "SafetyConfig",
     "SafetyStop",

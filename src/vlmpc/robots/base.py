@@ -28,6 +28,7 @@ __all__ = [
     "Robot",
     "RobotError",
     "RobotObservation",
+    "RobotWrapper",
     "SafetyStop",
     "StopSigint",
     "StopSignal",
@@ -230,3 +231,45 @@ class Robot(Protocol):
     def disconnect(self) -> None:
         """Stops and releases the robot and camera. Idempotent."""
         ...
+
+
+class RobotWrapper:
+    """A `Robot` that forwards the whole contract to ``robot``; subclasses override what they
+    change (the safety layer, the dry run, the fault injectors), as gymnasium's ``Wrapper`` does.
+
+    Args:
+        robot: the robot to wrap.
+        name: this wrapper's name for logs and records, e.g. ``f"safe:{robot.name}"``.
+
+    Attributes:
+        metres_per_unit: the wrapped robot's tool metres per action unit, where it says.
+    """
+
+    def __init__(self, robot: Robot, name: str) -> None:
+        self.robot = robot
+        self.name = name
+        self.action_space: ActionSpace = robot.action_space
+        self.metres_per_unit: float | None = getattr(robot, "metres_per_unit", None)
+
+    @property
+    def observation_features(self) -> dict[str, tuple[int, ...]]:
+        return self.robot.observation_features
+
+    @property
+    def is_connected(self) -> bool:
+        return self.robot.is_connected
+
+    def connect(self) -> None:
+        self.robot.connect()
+
+    def observe(self) -> RobotObservation:
+        return self.robot.observe()
+
+    def act(self, action: np.ndarray) -> np.ndarray:
+        return self.robot.act(action)
+
+    def stop(self) -> None:
+        self.robot.stop()
+
+    def disconnect(self) -> None:
+        self.robot.disconnect()

@@ -21,8 +21,14 @@ from typing import Literal
 
 import numpy as np
 
-from vlmpc.robots.base import Camera, CameraFrame, Robot, RobotError, RobotObservation
-from vlmpc.types import ActionSpace
+from vlmpc.robots.base import (
+    Camera,
+    CameraFrame,
+    Robot,
+    RobotError,
+    RobotObservation,
+    RobotWrapper,
+)
 
 __all__ = [
     "DelayedFramesInjector",
@@ -34,7 +40,7 @@ __all__ = [
 ]
 
 
-class FaultInjector:
+class FaultInjector(RobotWrapper):
     """Forwards the `Robot` contract to ``robot``; subclasses break one part of it.
 
     Args:
@@ -47,36 +53,10 @@ class FaultInjector:
     def __init__(self, robot: Robot, after: int = 0) -> None:
         if after < 0:
             raise ValueError(f"after must be >= 0, got {after}")
-        self.robot = robot
+        super().__init__(robot, f"{self.fault}:{robot.name}")
         self.after = after
-        self.name = f"{self.fault}:{robot.name}"
-        self.action_space: ActionSpace = robot.action_space
-        self.metres_per_unit = getattr(robot, "metres_per_unit", None)
         self.calls = 0  # calls of the broken method so far
         self.injected = 0  # how many of them were broken
-
-    @property
-    def observation_features(self) -> dict[str, tuple[int, ...]]:
-        return self.robot.observation_features
-
-    @property
-    def is_connected(self) -> bool:
-        return self.robot.is_connected
-
-    def connect(self) -> None:
-        self.robot.connect()
-
-    def observe(self) -> RobotObservation:
-        return self.robot.observe()
-
-    def act(self, action: np.ndarray) -> np.ndarray:
-        return self.robot.act(action)
-
-    def stop(self) -> None:
-        self.robot.stop()
-
-    def disconnect(self) -> None:
-        self.robot.disconnect()
 
     def _faulty(self) -> bool:
         """Counts one call of the broken method; True when this call is to be broken."""

@@ -36,11 +36,10 @@ from typing import Any, NoReturn, TypeVar
 
 import numpy as np
 
-from vlmpc.robots.base import Robot, RobotError, RobotObservation, SafetyStop
+from vlmpc.robots.base import Robot, RobotError, RobotObservation, RobotWrapper, SafetyStop
 from vlmpc.robots.guards import SignalGuard, Watchdog
 from vlmpc.robots.limits import UR5_TABLETOP, Intervention, InterventionKind, SafetyConfig
 from vlmpc.robots.tool_space import METRES_PER_UNIT, TOOL_SPACE
-from vlmpc.types import ActionSpace
 
 __all__ = ["UR5_TABLETOP", "Intervention", "InterventionKind", "SafeRobot", "SafetyConfig"]
 
@@ -61,7 +60,7 @@ def _metres_per_unit(robot: Robot, given: float | None) -> float:
     )
 
 
-class SafeRobot:
+class SafeRobot(RobotWrapper):
     """A `Robot` wrapped in the safety checks of `SafetyConfig` (see the module docstring).
 
     Args:
@@ -79,15 +78,13 @@ class SafeRobot:
     def __init__(
         self, robot: Robot, config: SafetyConfig, metres_per_unit: float | None = None
     ) -> None:
-        self.robot = robot
+        super().__init__(robot, f"safe:{robot.name}")
         self.config = config
-        self.metres_per_unit = _metres_per_unit(robot, metres_per_unit)
+        self.metres_per_unit: float = _metres_per_unit(robot, metres_per_unit)
         if not self.metres_per_unit > 0:
             raise ValueError(f"metres_per_unit must be > 0, got {self.metres_per_unit}")
         if len(robot.action_space.translation) > 3:
             raise ValueError("SafeRobot: at most 3 translation axes (x, y, z)")
-        self.name = f"safe:{robot.name}"
-        self.action_space: ActionSpace = robot.action_space
         self.interventions: list[Intervention] = []
         # two deadlines: the next action after the last one, and the end of a call in progress
         self._watchdog = Watchdog(config.watchdog_s, self._watchdog_fired)
@@ -103,15 +100,7 @@ class SafeRobot:
         self._hung: str | None = None  # the call the watchdog fired during
         self.tripped: SafetyStop | None = None  # latched until clear_stop()
 
-    # -- Robot contract ----------------------------------------------------------------------
-    @property
-    def observation_features(self) -> dict[str, tuple[int, ...]]:
-        return self.robot.observation_features
-
-    @property
-    def is_connected(self) -> bool:
-        return self.robot.is_connected
-
+    # -- Robot contract (observation_features, is_connected forwarded) ------------------------
     def connect(self) -> None:
         """Connects the robot and installs the signal handlers (see the module docstring)."""
         self.robot.connect()
