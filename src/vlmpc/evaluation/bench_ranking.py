@@ -197,12 +197,6 @@ class _Probe:
         planner = episode.planner
         if not isinstance(planner, VLMPCPlanner):
             raise ValueError("bench ranking needs a VLMPC method (its cost is what is ranked)")
-        if drive == "direction" and planner.config.method == "vlmpc-rs":
-            # rs records μ_VLM = 0, so the arm would stand still: nothing would be ranked
-            raise ValueError(
-                "--drive direction needs a method that samples around φ_s (vlmpc, vlmpc-pd, "
-                "vlmpc-vs); vlmpc-rs drops it"
-            )
         self.inner: VLMPCPlanner = planner
         self.queries_direction = planner.queries_direction
         self.episode, self.sim, self.goal = episode, sim, goal_positions
@@ -332,6 +326,12 @@ def rank_states(
     (the module docstring)."""
     if drive not in DRIVERS:
         raise ValueError(f"--drive must be one of {DRIVERS}, got {drive!r}")
+    if drive == "direction" and config.method == "vlmpc-rs":
+        # rs records μ_VLM = 0, so the arm would stand still: nothing would be ranked
+        raise ValueError(
+            "--drive direction needs a method that samples around φ_s (vlmpc, vlmpc-pd, "
+            "vlmpc-vs); vlmpc-rs drops it"
+        )
     world = config.world
     if not world.supports("copy"):
         raise ValueError(f"bench ranking needs a simulator copy; the {world.name} has none")
